@@ -53,10 +53,17 @@ class Hop:
     stance [m] (negative: outside the foot)."""
     point_mass_margin: float
     """The same for the ZMP of eq. (22) [m]."""
+    point_mass_inside_after: float
+    """Time after touchdown from which the ZMP of eq. (22) stays inside [heel, toe] over the
+    rest of the loaded stance [s]: 0 if it never leaves the foot. Before it, the landing's
+    impact on the leg and foot, which the point-mass model leaves out, dominates eq. (22)."""
     zmp_travel: float
     """How far the CoP travels over the loaded stance [m], from a least-squares line through
     it (robust to the one-point contacts of the first and last instants); positive: heel to
     toe."""
+    point_mass_travel: float
+    """The same for the ZMP of eq. (22), over the loaded stance after
+    ``point_mass_inside_after`` [m]."""
     peak_torque: tuple[float, float, float]
     """Largest |tau| of ankle, knee and hip over the cycle [N m]."""
 
@@ -110,6 +117,9 @@ class HopMetrics:
             "final_mean_speed": float(s[-1]),
             "smallest_cop_margin": float(min(h.cop_margin for h in self.hops)),
             "smallest_point_mass_margin": float(min(h.point_mass_margin for h in self.hops)),
+            "latest_point_mass_inside_after": float(
+                max(h.point_mass_inside_after for h in self.hops)
+            ),
             "largest_abs_beta_at_touchdown": float(
                 max(abs(h.beta_at_touchdown) for h in self.hops)
             ),
@@ -135,6 +145,15 @@ class HopMetrics:
                 f"{h.peak_torque[0]:6.1f} {h.peak_torque[1]:6.1f} {h.peak_torque[2]:6.1f}"
             )
         return "\n".join(rows)
+
+
+def _travel(t: np.ndarray, x: np.ndarray) -> float:
+    """Change of x over t along a least-squares line, NaN if fewer than 3 finite samples."""
+    ok = np.isfinite(x)
+    if ok.sum() <= 2:
+        return float("nan")
+    slope = np.polyfit(t[ok], x[ok], 1)[0]
+    return float(slope * (t[ok][-1] - t[ok][0]))
 
 
 def _nanrange(x: np.ndarray) -> tuple[float, float]:
@@ -200,12 +219,15 @@ def hop_metrics(
             return float(np.min(np.minimum(x - heel, toe - x))) if x.size else float("nan")
 
         t_load = t[sel][load]
-        ok = np.isfinite(cop_h)
-        if ok.sum() > 2:
-            slope = np.polyfit(t_load[ok], cop_h[ok], 1)[0]
-            travel = float(slope * (t_load[ok][-1] - t_load[ok][0]))
-        else:
-            travel = float("nan")
+        travel = _travel(t_load, cop_h)
+        # Eq. (22) after the landing's transient: from the first loaded sample
+        # after its last excursion off the foot.
+        t_pm = t[sel][load & hip_loaded[sel]]
+        finite = np.isfinite(pm_h)
+        outside = np.flatnonzero(finite & ((pm_h < heel) | (pm_h > toe)))
+        start = outside[-1] + 1 if outside.size else 0
+        inside_after = float(t_pm[start] - t[a]) if start < t_pm.size else float("nan")
+        pm_after = pm_h[start:]
         stride = float(result.hip[b, 0] - result.hip[a, 0])
         hops.append(
             Hop(
@@ -225,7 +247,9 @@ def hop_metrics(
                 zmp_point_mass_max=_nanrange(pm_h)[1],
                 cop_margin=margin(cop_h),
                 point_mass_margin=margin(pm_h),
+                point_mass_inside_after=inside_after,
                 zmp_travel=travel,
+                point_mass_travel=_travel(t_pm[start:], pm_after),
                 peak_torque=tuple(float(x) for x in np.abs(result.tau[sel]).max(axis=0)),
             )
         )

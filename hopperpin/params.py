@@ -24,6 +24,7 @@ def _param(
     minimum: float | None = None,
     strict: bool = False,
     integer: bool = False,
+    maximum: float | None = None,
 ) -> Any:
     return field(
         default=default,
@@ -33,6 +34,7 @@ def _param(
             "minimum": minimum,
             "strict": strict,
             "integer": integer,
+            "maximum": maximum,
         },
     )
 
@@ -69,6 +71,13 @@ def _validate(obj: Any) -> None:
                     field=f.name,
                     value=value,
                 )
+        hi = meta.get("maximum")
+        if hi is not None and value > hi:
+            raise ParameterError(
+                f"{name}.{f.name} must be <= {hi} [{meta['unit']}], got {value!r}",
+                field=f.name,
+                value=value,
+            )
 
 
 @dataclass(frozen=True)
@@ -111,7 +120,8 @@ class ControllerParams:
     """Proportional gain of the stance hip servo to the reference of eq. (24). The paper
     gives no value for this servo; 300 N m/rad with ``stance_kd`` = 30 rights the body
     (I_yy = 0.5 kg m^2) within one stance of about 0.17 s (natural frequency about 24 rad/s,
-    damping ratio about 1)."""
+    damping ratio about 1). With ``zmp_control`` the torque is bounded by what the foot can
+    take (``support_margin``)."""
     stance_kd: float = _param(30.0, "K_d", "N m s/rad", minimum=0.0)
     """Derivative gain of the stance hip servo, eq. (24)."""
     desired_speed: float = _param(1.0, "xdot_d", "m/s")
@@ -140,17 +150,33 @@ class ControllerParams:
     """If True, the decompression stiffness is chosen at the bottom of each stance in
     [K_s1, K_s2] to reach ``apex_height`` (Raibert's jumping-height control); if False,
     it is K_s2 as in the paper, which adds more energy per hop than the ground takes."""
-    cop_heel_target: float = _param(-0.05, "", "m")
-    """Centre of pressure the ankle roll-over asks for at touchdown, from the ankle [m]."""
-    cop_toe_target: float = _param(0.05, "", "m")
-    """Centre of pressure the ankle roll-over asks for at lift-off, from the ankle [m].
+    zmp_control: bool = True
+    """If True (the default), the stance force is aimed so that the ZMP of eq. (22) follows
+    the roll-over target, the hip torque's reaction is taken off the leg, and the hip torque
+    is bounded so that both ZMPs stay on the foot (see ``HoppingController._stance_torque``
+    and ``docs/control.md``). If False, the stance law is the paper's literal eqs. (24)-(27):
+    [tau1, tau2] = J^T f_s and the hip servo of eq. (24)."""
+    zmp_heel_target: float = _param(-0.04, "", "m")
+    """Roll-over target at touchdown, from the ankle [m] (with ``zmp_control``)."""
+    zmp_toe_target: float = _param(0.04, "", "m")
+    """Roll-over target at lift-off, from the ankle [m] (with ``zmp_control``).
 
-    Over each stance the ankle adds the torque that moves the centre of pressure linearly
-    from ``cop_heel_target`` to this, in step with the vertical impulse delivered (so that the
-    sweep's net angular impulse about the ankle is zero), heel to toe as in the paper's
-    Fig. 10. With both 0 the ankle is the paper's, tau_1 = (J^T f_s)_1,
-    which is zero for a spring along the leg and lets the centre of pressure travel toe to
-    heel instead. Not in the paper's equations: see ``docs/control.md``."""
+    Over each stance the target moves linearly from ``zmp_heel_target`` to this, in step with
+    the vertical impulse delivered (so that the sweep's net angular impulse about the ankle is
+    zero), heel to toe as in the paper's Fig. 10. The ZMP of eq. (22) and the centre of
+    pressure sit either side of it, apart by tau3 / f_z. Not in the paper's equations: see
+    ``docs/control.md``."""
+    zmp_split: float = _param(0.5, "w", "1", minimum=0.0, maximum=1.0)
+    """Share w of the hip torque's moment tau3 / f_z carried by the ZMP of eq. (22); the centre
+    of pressure carries 1 - w (with ``zmp_control``). 0.5 keeps both well inside the foot (the
+    centre of pressure about 3 cm from either end, measured); 1 puts the centre of pressure
+    exactly on the roll-over target, for the most heel-to-toe travel, but lets the foot rock
+    onto its heel during the landing's impact (docs/control.md). At most 1."""
+    support_margin: float = _param(0.02, "", "m", minimum=0.0)
+    """How far inside [heel, toe] the stance law keeps both ZMPs of a light leg [m]: the hip
+    torque is bounded to 2 f_z (room - margin), room being the target's distance to the
+    nearer end of the foot. The margin takes the legs' own inertia (0.9 of 10.9 kg), which
+    the light-leg statics leave out."""
     touchdown_height: float = _param(0.002, "", "m", minimum=0.0)
     """A foot point counts as touching when it is this close to z = 0 [m] (foot switch)."""
 

@@ -58,21 +58,12 @@ def test_cop_inside_the_foot_during_every_loaded_stance(paper_run):
         assert heel <= hop.zmp_cop_min <= hop.zmp_cop_max <= toe, hop
 
 
-def test_cop_travels_heel_to_toe(paper_run):
-    """Fig. 10: the ZMP travels from heel to toe in each stance (with the ankle roll-over)."""
-    _, metrics = paper_run
-    travel = np.array([h.zmp_travel for h in metrics.hops])
-    # Every stance after the first (the landing from the drop, before the sweep is timed)
-    # moves toeward, by most of the 0.1 m the roll-over asks for.
-    assert np.all(travel[1:] > 0.05), travel
-
-
 def test_paper_ankle_law_gives_no_heel_to_toe_travel():
-    """With the paper's literal tau_1 = (J^T f_s)_1, zero for a spring along the leg, the CoP
-    stays within millimetres of the point under the ankle, following -l0 f_x / f_z: no
-    heel-to-toe travel (docs/control.md). The roll-over is what gives Fig. 10's."""
+    """With the paper's literal stance law (``zmp_control=False``), tau_1 = (J^T f_s)_1 is
+    zero for a spring along the leg, and the CoP stays within millimetres of the point under
+    the ankle, following -l0 f_x / f_z: no heel-to-toe travel (docs/control.md)."""
     cfg = get_scenario("paper").with_changes(
-        controller=ControllerParams(cop_heel_target=0.0, cop_toe_target=0.0),
+        controller=ControllerParams(zmp_control=False),
         sim=SimParams(duration=8.0),
     )
     result = cfg.run()
@@ -82,6 +73,68 @@ def test_paper_ankle_law_gives_no_heel_to_toe_travel():
     assert np.all(np.abs(travel) < 0.01), travel
     stance = result.phase != 0
     assert np.abs(result.tau[stance, 0]).max() < 1e-9
+
+
+def test_zmp_travels_heel_to_toe(paper_run):
+    """Fig. 10: the ZMP travels from heel to toe in each stance.
+
+    Hop 1 is the landing from the drop, before a hop cycle has been measured (its
+    target is mid-foot); hop 2 rights the body after the first, highest flight.
+    """
+    _, metrics = paper_run
+    point_mass = np.array([h.point_mass_travel for h in metrics.hops])
+    cop = np.array([h.zmp_travel for h in metrics.hops])
+    # Eq. (22) follows the roll-over target (0.08 m) plus its share of the hip torque.
+    assert np.all(point_mass[1:] > 0.08), point_mass
+    # The centre of pressure carries the other share, which opposes the sweep: it still
+    # moves toeward in every stance from hop 3, by less.
+    assert np.all(cop[2:] > 0.0), cop
+
+
+def test_point_mass_zmp_inside_the_foot_after_the_landing(paper_run):
+    """Eq. (22) with the point mass at the hip, over the loaded stance.
+
+    In the first milliseconds of each stance the foot and shank are stopped by the ground
+    and eq. (22), which leaves the legs out, reads that impact as the point mass's; the
+    metric reports how long it takes before eq. (22) is inside [heel, toe] to lift-off.
+    """
+    result, metrics = paper_run
+    heel, toe = metrics.support
+    for hop in metrics.hops[1:]:
+        assert 0.0 <= hop.point_mass_inside_after <= 0.02, hop
+    # From 20 ms after touchdown on, every loaded sample is inside with room to spare.
+    g = 9.81
+    stance = result.phase != 0
+    loaded = stance & (result.contact_force[:, :, 1].sum(axis=1) >= 0.1 * 10.9 * g)
+    loaded &= result.hip_acceleration[:, 1] + g >= 0.1 * g
+    since = np.full(result.t.shape, np.nan)
+    for h in metrics.hops[1:]:
+        k = (result.t >= h.touchdown_time) & (result.t < h.next_touchdown_time)
+        since[k] = result.t[k] - h.touchdown_time
+    late = loaded & (since >= 0.02)
+    pm = result.zmp_point_mass[late] - result.ankle[late, 0]
+    assert pm.size > 1000
+    assert heel + 0.005 < pm.min() and pm.max() < toe - 0.005, (pm.min(), pm.max())
+
+
+def test_hip_acceleration_follows_the_commanded_force(paper_run):
+    """The stance law aims the force on the hip by eq. (22) read backwards; with light legs
+    the hip's measured acceleration points the same way, so eq. (22) evaluated on the
+    kinematics meets the ground where the commanded force's line does, to within the legs'
+    own inertia (0.9 of 10.9 kg). Checked once the landing's transient is over (20 ms) and
+    the spring carries at least 30 % of the weight, from hop 2."""
+    result, metrics = paper_run
+    g = 9.81
+    since = np.full(result.t.shape, np.nan)
+    for h in metrics.hops[1:]:
+        k = (result.t >= h.touchdown_time) & (result.t < h.liftoff_time)
+        since[k] = result.t[k] - h.touchdown_time
+    sel = (since >= 0.02) & (result.spring_force[:, 1] >= 0.3 * 10.9 * g)
+    hip, F = result.hip[sel], result.spring_force[sel]
+    commanded = hip[:, 0] - F[:, 0] * hip[:, 1] / F[:, 1]
+    gap = np.abs(result.zmp_point_mass[sel] - commanded)
+    assert sel.sum() > 1000
+    assert np.median(gap) < 0.015 and gap.max() < 0.05, (np.median(gap), gap.max())
 
 
 def test_contact_forces_unilateral_and_inside_friction_cone(paper_run):

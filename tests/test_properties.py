@@ -53,7 +53,16 @@ def _fields_of(table: str, cls: type) -> list[Field]:
             kind = "str"
         else:
             continue
-        out.append(Field(table, f.name, kind, meta.get("minimum"), bool(meta.get("strict"))))
+        out.append(
+            Field(
+                table,
+                f.name,
+                kind,
+                meta.get("minimum"),
+                bool(meta.get("strict")),
+                meta.get("maximum"),
+            )
+        )
     return out
 
 

@@ -5,7 +5,10 @@
   parallel to the ground and brings the leg to its touchdown length L_0.
 * Stance (Sections III.B-C): the virtual spring of eqs. (25)-(26) between
   ankle and hip, mapped to the ankle and knee by J^T (eqs. (23), (27)); the
-  hip holds the body upright with a PD to the reference of eq. (24). The
+  hip holds the body upright with a PD to the reference of eq. (24). By
+  default (``ControllerParams.zmp_control``) the spring's force is aimed by
+  eq. (22) read backwards, the hip torque's reaction is taken off the leg,
+  and the hip torque is bounded so that both ZMPs stay on the foot. The
   spring is K_s1 while the point mass (the hip) descends and K_s2 once it
   rises, which puts back the energy the ground and the impacts take.
 * Phases: touchdown and lift-off are sensed from the foot's kinematics (a foot
@@ -81,6 +84,8 @@ class HoppingController:
         self.l1 = hopper.shank_length
         self.l2 = hopper.thigh_length
         self.sole = hopper.sole_depth
+        heel, toe = hopper.contact_points_in_foot()[:, 0]
+        self._heel, self._toe = float(heel), float(toe)
         self.g = hopper.gravity
         self._weight = hopper.total_mass * hopper.gravity
         self.phase = Phase.FLIGHT
@@ -231,7 +236,27 @@ class HoppingController:
         return min(max(K, p.minimum_decompression_stiffness), p.decompression_stiffness)
 
     def _stance_torque(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
-        """Implements eqs. (24)-(27)."""
+        """Implements eqs. (24)-(27), and with ``zmp_control`` eq. (22) inverted.
+
+        The virtual spring of eqs. (25)-(26) gives the force's size. With
+        ``zmp_control`` off, [tau1, tau2] = J^T f_s (eq. (27)) and the hip
+        servo of eq. (24) act as the paper writes them. With it on (the
+        default), three things change, all from the statics of a light leg
+        (virtual work: [tau1, tau2] = J^T F + tau3 [1, 1] when the leg puts
+        force F on the hip and the hip torque tau3 on the body):
+
+        * the hip torque's reaction on the leg is added to tau1 and tau2, so
+          that the force on the hip is the one asked for, whatever tau3 is;
+        * that force keeps the spring's vertical component f_z but is turned
+          so that its line through the hip meets the ground at p, i.e. eq. (22)
+          read backwards: F_x = f_z (x_hip - p) / z_hip;
+        * the centre of pressure is then c = p - tau3 / f_z: the body's
+          rotation needs that moment from the ground. The two ZMPs share it
+          about the roll-over target x_t (heel to toe over the stance):
+          p = x_t + w tau3 / f_z, c = x_t - (1 - w) tau3 / f_z with
+          w = ``zmp_split``, and tau3 is bounded so that both stay
+          ``support_margin`` inside [heel, toe].
+        """
         p, s = self.params, self.sensor
         K_s = (
             p.compression_stiffness
@@ -245,35 +270,65 @@ class HoppingController:
         f = K_s * max(0.0, p.leg_rest_length - L)
         f_x, f_z = f * e_x, f * e_z
         J = s.jacobian
-        # eq. (27): [tau1, tau2] = J^T f_s (eq. (23) at any foot angle).
-        self._tau[0] = J[0, 0] * f_x + J[1, 0] * f_z
-        self._tau[1] = J[0, 1] * f_x + J[1, 1] * f_z
         # Vertical impulse of the stance so far; a periodic hop's whole stance
         # carries the weight over the whole cycle, W T_cycle.
         self._stance_impulse += f_z * (t - self._last_time)
-        if self._cycle_time > 0.0 and (p.cop_heel_target != 0.0 or p.cop_toe_target != 0.0):
-            # Ankle roll-over: the foot's moment balance about the ankle,
-            # tau1 + l0 F_x + x_p F_z = 0, with the ground reaction F taken as
-            # the spring force, gives the ankle torque that puts the centre of
-            # pressure at x_p. It sweeps from heel to toe in proportion to the
-            # impulse delivered, so that its net angular impulse about the ankle
-            # is zero and it does not push the robot along by itself.
-            s_ = min(1.0, self._stance_impulse / (self._weight * self._cycle_time))
-            x_p = p.cop_heel_target + (p.cop_toe_target - p.cop_heel_target) * s_
-            self._tau[0] = -x_p * f_z - self.sole * f_x
-        # eq. (24): the hip keeps the body upright. Its torque pushes the hip
-        # sideways by about tau3 / L, which the ground must take, so the servo
-        # is scaled by the leg's load (the spring force over the weight, at most
-        # 1): a full correction at touchdown, before the leg carries anything,
-        # would throw the ZMP off the foot.
+        # eq. (24): the hip keeps the body upright.
         th3_d = -q[2] - q[3] - q[4]
         th3d_d = -v[2] - v[3] - v[4]
-        load = min(1.0, f / self._weight)
-        self._tau[2] = load * (p.stance_kp * (th3_d - q[5]) + p.stance_kd * (th3d_d - v[5]))
-        # d tau / d v: the hip damps the body's pitch rate.
+        tau3 = p.stance_kp * (th3_d - q[5]) + p.stance_kd * (th3d_d - v[5])
         G = self.torque_velocity_jacobian
         G[:] = 0.0
-        G[2, 2:6] = -load * p.stance_kd
+        if not p.zmp_control:
+            # eq. (27): [tau1, tau2] = J^T f_s (eq. (23) at any foot angle).
+            self._tau[0] = J[0, 0] * f_x + J[1, 0] * f_z
+            self._tau[1] = J[0, 1] * f_x + J[1, 1] * f_z
+            self._tau[2] = tau3
+            G[2, 2:6] = -p.stance_kd
+        else:
+            # Roll-over target, from the ankle: heel to toe in step with the
+            # vertical impulse delivered, so that its angular impulse about the
+            # ankle is zero; mid-foot in the first stance, before a cycle is known.
+            if self._cycle_time > 0.0:
+                share = min(1.0, self._stance_impulse / (self._weight * self._cycle_time))
+            else:
+                share = 0.5
+            x_t = p.zmp_heel_target + (p.zmp_toe_target - p.zmp_heel_target) * share
+            # Half the spread between the two ZMPs that keeps both inside.
+            # The hip torque that keeps p - x_t = w tau3 / f_z and
+            # c - x_t = -(1 - w) tau3 / f_z both in [lo, hi].
+            w = p.zmp_split
+            lo = self._heel + p.support_margin - x_t
+            hi = self._toe - p.support_margin - x_t
+            upper, lower = math.inf, -math.inf
+            if w > 0.0:
+                upper, lower = min(upper, hi * f_z / w), max(lower, lo * f_z / w)
+            if w < 1.0:
+                upper = min(upper, -lo * f_z / (1.0 - w))
+                lower = max(lower, -hi * f_z / (1.0 - w))
+            upper, lower = max(upper, 0.0), min(lower, 0.0)
+            bounded = tau3 > upper or tau3 < lower
+            if bounded:
+                tau3 = upper if tau3 > upper else lower
+            z_hip = q[1] + s.leg[1]
+            # eq. (22) backwards: the force on the hip points from the ground
+            # point p (world x = ankle x + offset) to the hip.
+            offset = x_t + (w * tau3 / f_z if f_z > 0.0 else 0.0)
+            F_x = f_z * (s.leg[0] - offset) / z_hip
+            self._tau[0] = J[0, 0] * F_x + J[1, 0] * f_z + tau3
+            self._tau[1] = J[0, 1] * F_x + J[1, 1] * f_z + tau3
+            self._tau[2] = tau3
+            f_x = F_x
+            if not bounded:
+                # d tau / d v through the hip servo's damping: tau3 enters
+                # tau1, tau2 directly and through F_x (dF_x/dtau3 = -1 / (2 z_hip)).
+                k = -p.stance_kd
+                w0 = 1.0 - w * J[0, 0] / z_hip
+                w1 = 1.0 - w * J[0, 1] / z_hip
+                for col in range(2, 6):
+                    G[0, col] = w0 * k
+                    G[1, col] = w1 * k
+                    G[2, col] = k
         self.spring_force[0] = f_x
         self.spring_force[1] = f_z
         self.spring_stiffness = K_s
