@@ -225,8 +225,11 @@ def hop_metrics(
         t_pm = t[sel][load & hip_loaded[sel]]
         finite = np.isfinite(pm_h)
         outside = np.flatnonzero(finite & ((pm_h < heel) | (pm_h > toe)))
-        start = outside[-1] + 1 if outside.size else 0
-        inside_after = float(t_pm[start] - t[a]) if start < t_pm.size else float("nan")
+        if not outside.size:
+            start, inside_after = 0, 0.0 if t_pm.size else float("nan")
+        else:
+            start = outside[-1] + 1
+            inside_after = float(t_pm[start] - t[a]) if start < t_pm.size else float("nan")
         pm_after = pm_h[start:]
         stride = float(result.hip[b, 0] - result.hip[a, 0])
         hops.append(

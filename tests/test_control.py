@@ -34,6 +34,19 @@ def in_place_run():
     return result, hop_metrics(result)
 
 
+#: Gravity [m/s^2], as hop_metrics takes it.
+G = 9.81
+
+
+def _time_since_touchdown(result, hops):
+    """Time since the hop's touchdown at each sample of the given hops' cycles, NaN elsewhere."""
+    since = np.full(result.t.shape, np.nan)
+    for h in hops:
+        k = (result.t >= h.touchdown_time) & (result.t < h.next_touchdown_time)
+        since[k] = result.t[k] - h.touchdown_time
+    return since
+
+
 def test_paper_run_completes_without_a_fall(paper_run):
     result, metrics = paper_run
     assert result.status == "completed", result.message
@@ -103,15 +116,11 @@ def test_point_mass_zmp_inside_the_foot_after_the_landing(paper_run):
     for hop in metrics.hops[1:]:
         assert 0.0 <= hop.point_mass_inside_after <= 0.02, hop
     # From 20 ms after touchdown on, every loaded sample is inside with room to spare.
-    g = 9.81
+    weight = result.meta["total_mass"] * G
     stance = result.phase != 0
-    loaded = stance & (result.contact_force[:, :, 1].sum(axis=1) >= 0.1 * 10.9 * g)
-    loaded &= result.hip_acceleration[:, 1] + g >= 0.1 * g
-    since = np.full(result.t.shape, np.nan)
-    for h in metrics.hops[1:]:
-        k = (result.t >= h.touchdown_time) & (result.t < h.next_touchdown_time)
-        since[k] = result.t[k] - h.touchdown_time
-    late = loaded & (since >= 0.02)
+    loaded = stance & (result.contact_force[:, :, 1].sum(axis=1) >= 0.1 * weight)
+    loaded &= result.hip_acceleration[:, 1] + G >= 0.1 * G
+    late = loaded & (_time_since_touchdown(result, metrics.hops[1:]) >= 0.02)
     pm = result.zmp_point_mass[late] - result.ankle[late, 0]
     assert pm.size > 1000
     assert heel + 0.005 < pm.min() and pm.max() < toe - 0.005, (pm.min(), pm.max())
@@ -124,12 +133,9 @@ def test_hip_acceleration_follows_the_commanded_force(paper_run):
     own inertia (0.9 of 10.9 kg). Checked once the landing's transient is over (20 ms) and
     the spring carries at least 30 % of the weight, from hop 2."""
     result, metrics = paper_run
-    g = 9.81
-    since = np.full(result.t.shape, np.nan)
-    for h in metrics.hops[1:]:
-        k = (result.t >= h.touchdown_time) & (result.t < h.liftoff_time)
-        since[k] = result.t[k] - h.touchdown_time
-    sel = (since >= 0.02) & (result.spring_force[:, 1] >= 0.3 * 10.9 * g)
+    weight = result.meta["total_mass"] * G
+    since = _time_since_touchdown(result, metrics.hops[1:])
+    sel = (since >= 0.02) & (result.spring_force[:, 1] >= 0.3 * weight)
     hip, F = result.hip[sel], result.spring_force[sel]
     commanded = hip[:, 0] - F[:, 0] * hip[:, 1] / F[:, 1]
     gap = np.abs(result.zmp_point_mass[sel] - commanded)

@@ -294,7 +294,6 @@ class HoppingController:
             else:
                 share = 0.5
             x_t = p.zmp_heel_target + (p.zmp_toe_target - p.zmp_heel_target) * share
-            # Half the spread between the two ZMPs that keeps both inside.
             # The hip torque that keeps p - x_t = w tau3 / f_z and
             # c - x_t = -(1 - w) tau3 / f_z both in [lo, hi].
             w = p.zmp_split
@@ -307,9 +306,8 @@ class HoppingController:
                 upper = min(upper, -lo * f_z / (1.0 - w))
                 lower = max(lower, -hi * f_z / (1.0 - w))
             upper, lower = max(upper, 0.0), min(lower, 0.0)
-            bounded = tau3 > upper or tau3 < lower
-            if bounded:
-                tau3 = upper if tau3 > upper else lower
+            bounded = not lower <= tau3 <= upper
+            tau3 = min(max(tau3, lower), upper)
             z_hip = q[1] + s.leg[1]
             # eq. (22) backwards: the force on the hip points from the ground
             # point p (world x = ankle x + offset) to the hip.
@@ -321,7 +319,7 @@ class HoppingController:
             f_x = F_x
             if not bounded:
                 # d tau / d v through the hip servo's damping: tau3 enters
-                # tau1, tau2 directly and through F_x (dF_x/dtau3 = -1 / (2 z_hip)).
+                # tau1, tau2 directly and through F_x (dF_x/dtau3 = -w / z_hip).
                 k = -p.stance_kd
                 w0 = 1.0 - w * J[0, 0] / z_hip
                 w1 = 1.0 - w * J[0, 1] / z_hip
