@@ -106,9 +106,22 @@ def step_cost(settings: Settings, hopper: HopperModel) -> dict[str, Any]:
         for _ in range(chunk):
             sim.step()
         chunks.append((time.perf_counter() - t0) / chunk * 1e6)
+
+    # The flight feedforward (ControllerParams.flight_feedforward), on against off.
+    def loop_seconds_per_step(feedforward: bool) -> float:
+        c = cfg.with_changes(controller=replace(cfg.controller, flight_feedforward=feedforward))
+        res = c.run(hopper)
+        return res.meta["wall_time"] / res.meta["steps"]
+
+    feedforward = compare_callables(
+        {"on": lambda: loop_seconds_per_step(True), "off": lambda: loop_seconds_per_step(False)},
+        rounds,
+        baseline="off",
+    )
     out = {
         "dt": cfg.sim.dt,
         "duration": duration,
+        "flight_feedforward_on_over_off": feedforward.ratio("on"),
         "run_loop_us_per_step": Stats.of(loop_us),
         "run_sim_seconds_per_wall_second": Stats.of(total_rate),
         "run_loop_sim_seconds_per_wall_second": Stats.of(loop_rate),
@@ -121,6 +134,7 @@ def step_cost(settings: Settings, hopper: HopperModel) -> dict[str, Any]:
         ("run(): simulated s per wall s (incl. derived channels)", Stats.of(total_rate).fmt()),
         ("step() alone: us/step over 500-step chunks", Stats.of(chunks).fmt()),
         ("step() alone: mean us/step", f"{np.mean(chunks):.3g}"),
+        ("run() loop with the flight feedforward / without", feedforward.ratio("on").fmt()),
     ]
     shipped = out["paper_status_with_fall_detection"]
     out["table"] = format_table(

@@ -106,6 +106,8 @@ _FLIGHT_PLAN_LIMITS: dict[str, tuple[str, float, bool, float | None]] = {
     "retraction": ("m", 0.0, False, None),
     "min_swing_time": ("s", 0.0, True, None),
     "rearm_height": ("m", 0.0, False, None),
+    "landing_match": ("1", 0.0, False, 0.95),
+    "landing_time": ("s", 0.0, False, None),
 }
 
 _KINDS: dict[Any, str] = {float: "float", int: "int", bool: "bool", str: "str"}

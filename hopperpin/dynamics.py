@@ -182,3 +182,46 @@ def angular_momentum(hopper: HopperModel, data: pin.Data, q: np.ndarray, v: np.n
     """Angular momentum about the y axis through the centre of mass [kg m^2/s]."""
     h_g = pin.computeCentroidalMomentum(hopper.model, data, q, v)
     return float(h_g.angular[1])
+
+
+def flight_joint_torques(
+    hopper: HopperModel,
+    data: pin.Data,
+    q: np.ndarray,
+    v: np.ndarray,
+    joint_acceleration: np.ndarray,
+) -> np.ndarray:
+    """Joint torques that give the joints ``joint_acceleration`` in flight.
+
+    With no contact force the base (x, z, beta) is unactuated, and eq. (19)
+    splits into its base and joint rows (b, j):
+
+    .. math::
+        M_{bb} \\ddot q_b + M_{bj} \\ddot q_j + h_b = 0, \\qquad
+        \\tau = M_{jb} \\ddot q_b + M_{jj} \\ddot q_j + h_j,
+
+    so the base's acceleration follows from the first and the torques from the
+    second (inverse dynamics of the floating robot).
+
+    Args:
+        joint_acceleration: Wanted (theta1, theta2, theta3) accelerations [rad/s^2].
+
+    Returns:
+        (tau1, tau2, tau3) [N m].
+    """
+    M = pin.crba(hopper.model, data, q)
+    h = pin.nonLinearEffects(hopper.model, data, q, v)
+    a_j = np.asarray(joint_acceleration, dtype=float)
+    rhs = M[:3, 3:] @ a_j + h[:3]
+    # The 3 x 3 solve by Cramer's rule in floats: numpy.linalg.solve's checks
+    # cost several times the Pinocchio calls here (M_bb is positive definite).
+    (a, b, c), (d, e, f), (g, k, m) = M[:3, :3].tolist()
+    r0, r1, r2 = rhs.tolist()
+    A, B, C = e * m - f * k, f * g - d * m, d * k - e * g
+    det = a * A + b * B + c * C
+    qdd = np.empty(6)
+    qdd[0] = -(r0 * A + r1 * (c * k - b * m) + r2 * (b * f - c * e)) / det
+    qdd[1] = -(r0 * B + r1 * (a * m - c * g) + r2 * (c * d - a * f)) / det
+    qdd[2] = -(r0 * C + r1 * (b * g - a * k) + r2 * (a * e - b * d)) / det
+    qdd[3:] = a_j
+    return M[3:] @ qdd + h[3:]

@@ -150,6 +150,11 @@ class ControllerParams:
     """If True, the decompression stiffness is chosen at the bottom of each stance in
     [K_s1, K_s2] to reach ``apex_height`` (Raibert's jumping-height control); if False,
     it is K_s2 as in the paper, which adds more energy per hop than the ground takes."""
+    flight_feedforward: bool = True
+    """If True (the default), the flight servo adds to the PD of eq. (21) the torques that
+    give the joints the reference's own acceleration, from the floating robot's inverse
+    dynamics (``hopperpin.dynamics.flight_joint_torques``); with K_p = 100 alone the leg
+    lags the landing's ground-speed match by centimetres. If False, eq. (21) alone."""
     zmp_control: bool = True
     """If True (the default), the stance force is aimed so that the ZMP of eq. (22) follows
     the roll-over target, the hip torque's reaction is taken off the leg, and the hip torque
@@ -172,12 +177,12 @@ class ControllerParams:
     centre of pressure about 3 cm from either end, measured); 1 puts the centre of pressure
     exactly on the roll-over target, for the most heel-to-toe travel, but lets the foot rock
     onto its heel during the landing's impact (docs/control.md). At most 1."""
-    support_margin: float = _param(0.02, "", "m", minimum=0.0)
+    support_margin: float = _param(0.045, "", "m", minimum=0.0)
     """How far inside [heel, toe] the stance law keeps both ZMPs of a light leg [m]: the hip
     torque is bounded to 2 f_z (room - margin), room being the target's distance to the
     nearer end of the foot. The margin takes the legs' own inertia (0.9 of 10.9 kg), which
     the light-leg statics leave out."""
-    touchdown_height: float = _param(0.002, "", "m", minimum=0.0)
+    touchdown_height: float = _param(0.0005, "", "m", minimum=0.0)
     """A foot point counts as touching when it is this close to z = 0 [m] (foot switch)."""
 
     def __post_init__(self) -> None:

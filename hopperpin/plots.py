@@ -157,29 +157,37 @@ def fig9(result: SimResult) -> Figure:
     return fig
 
 
-def fig10(result: SimResult, hopper: HopperModel | None = None) -> Figure:
+def fig10(
+    result: SimResult, hopper: HopperModel | None = None, load_fraction: float = 0.1
+) -> Figure:
     """Fig. 10: ZMP relative to the foot centre (ankle x) [m] vs time.
 
     Both estimates are shown: the centre of pressure of the contact forces and
     the point-mass ZMP of eq. (22). They are NaN in flight, hence the gaps.
-    The heel and toe positions bound the support.
+    Eq. (22) divides by zddot_c + g, which is 0 in free fall: it is drawn where
+    the point mass carries at least ``load_fraction`` of its weight, as
+    :func:`hopperpin.metrics.hop_metrics` counts it. The heel and toe positions
+    bound the support.
 
     Args:
         result: The run.
         hopper: The robot model, for the heel and toe positions (default: the
             URDF recorded in the results, or the shipped one).
+        load_fraction: Share of the weight below which eq. (22) is not drawn.
     """
     hopper = hopper or _hopper_for(result)
     fig, (ax,) = _figure()
     ankle_x = np.asarray(result.ankle[:, 0], dtype=float)
+    g = hopper.gravity
+    carried = np.asarray(result.hip_acceleration[:, 1]) + g >= load_fraction * g
     ax.plot(
         result.t,
-        np.asarray(result.zmp_point_mass) - ankle_x,
+        np.where(carried, np.asarray(result.zmp_point_mass) - ankle_x, np.nan),
         lw=0.8,
         ls="--",
         color="tab:orange",
         alpha=0.7,
-        label="ZMP (point mass, eq. 22)",
+        label=f"ZMP (point mass, eq. 22; load >= {load_fraction:.0%})",
     )
     # The centre of pressure, the multibody robot's ZMP, drawn on top.
     ax.plot(

@@ -30,7 +30,7 @@ ALLOWED: dict[str, set[str]] = {
     "contact": {"params"},
     "zmp": set(),
     "results": {"exceptions"},
-    "control": {"control", "model", "params", "exceptions"},
+    "control": {"control", "dynamics", "model", "params", "exceptions"},
     "derived": {"model", "params", "zmp"},
     "metrics": {"results"},
     "sim": {"contact", "control", "exceptions", "model", "params", "results", "derived"},

@@ -92,29 +92,35 @@ def test_zmp_travels_heel_to_toe(paper_run):
     """Fig. 10: the ZMP travels from heel to toe in each stance.
 
     Hop 1 is the landing from the drop, before a hop cycle has been measured (its
-    target is mid-foot); hop 2 rights the body after the first, highest flight.
+    target is mid-foot); hops 2 and 3 right the body after the first, highest flight,
+    and in hop 3 the centre of pressure takes most of the sweep (0.10 m).
     """
     _, metrics = paper_run
     point_mass = np.array([h.point_mass_travel for h in metrics.hops])
     cop = np.array([h.zmp_travel for h in metrics.hops])
     # Eq. (22) follows the roll-over target (0.08 m) plus its share of the hip torque.
-    assert np.all(point_mass[1:] > 0.08), point_mass
+    assert np.all(point_mass[1:] > 0.06), point_mass
+    assert np.all(point_mass[3:] > 0.08), point_mass
     # The centre of pressure carries the other share, which opposes the sweep: it still
     # moves toeward in every stance from hop 3, by less.
     assert np.all(cop[2:] > 0.0), cop
 
 
-def test_point_mass_zmp_inside_the_foot_after_the_landing(paper_run):
-    """Eq. (22) with the point mass at the hip, over the loaded stance.
+def test_point_mass_zmp_inside_the_foot_in_every_stance(paper_run):
+    """Eq. (22) with the point mass at the hip, over the loaded stance: the samples where
+    the foot and the point mass both carry at least 10 % of the weight (eq. (22) divides by
+    zddot_c + g, and is 0/0 in free fall).
 
-    In the first milliseconds of each stance the foot and shank are stopped by the ground
-    and eq. (22), which leaves the legs out, reads that impact as the point mass's; the
-    metric reports how long it takes before eq. (22) is inside [heel, toe] to lift-off.
+    From hop 3 every such sample is inside [heel, toe]. Hop 2 has one sample 2 mm past the
+    toe, 4 ms after touchdown at 11 % load; hop 1, the landing from the drop at rest (3 m/s),
+    is outside in its first and last milliseconds (docs/control.md).
     """
     result, metrics = paper_run
     heel, toe = metrics.support
-    for hop in metrics.hops[1:]:
-        assert 0.0 <= hop.point_mass_inside_after <= 0.02, hop
+    for hop in metrics.hops[2:]:
+        assert hop.point_mass_margin > 0.002, hop
+        assert hop.point_mass_inside_after == 0.0, hop
+    assert 0.0 <= metrics.hops[1].point_mass_inside_after <= 0.005, metrics.hops[1]
     # From 20 ms after touchdown on, every loaded sample is inside with room to spare.
     weight = result.meta["total_mass"] * G
     stance = result.phase != 0
@@ -123,7 +129,22 @@ def test_point_mass_zmp_inside_the_foot_after_the_landing(paper_run):
     late = loaded & (_time_since_touchdown(result, metrics.hops[1:]) >= 0.02)
     pm = result.zmp_point_mass[late] - result.ankle[late, 0]
     assert pm.size > 1000
-    assert heel + 0.005 < pm.min() and pm.max() < toe - 0.005, (pm.min(), pm.max())
+    assert heel + 0.02 < pm.min() and pm.max() < toe - 0.02, (pm.min(), pm.max())
+
+
+def test_foot_lands_at_a_fraction_of_the_hips_velocity(paper_run):
+    """The landing's ground-speed match: at the last sample before the first contact force
+    of each hop, the foot (whose velocity is (xdot, zdot) of q) moves at (1 - landing_match)
+    of the hip's velocity, to within the ballistic prediction's error."""
+    result, _ = paper_run
+    r = result.meta["config"]["flight_plan"]["landing_match"]
+    loaded = result.contact_force[:, :, 1].sum(axis=1) > 0.0
+    first = np.flatnonzero(loaded[1:] & ~loaded[:-1])  # the sample before each contact
+    assert first.size >= 40
+    foot = np.hypot(result.v[first, 0], result.v[first, 1])
+    hip = np.hypot(result.hip_velocity[first, 0], result.hip_velocity[first, 1])
+    ratio = foot[1:] / hip[1:]  # from hop 2: hop 1 lands from the drop at rest
+    assert np.all(np.abs(ratio - (1.0 - r)) < 0.05), ratio
 
 
 def test_hip_acceleration_follows_the_commanded_force(paper_run):
@@ -204,13 +225,18 @@ def test_leg_inverse_kinematics_reaches_the_target():
 
 
 def test_literal_paper_stiffness_switch_adds_energy():
-    """With height control off (the paper's literal K_s2), the hops grow in height."""
+    """With height control off (the paper's literal K_s2), the stance returns more energy
+    than it took: the first hop, from a drop at rest, rises above the height it fell from
+    (with the ground's damping, no passive bounce can), and the robot does not keep hopping."""
     cfg = get_scenario("paper").with_changes(
         controller=ControllerParams(height_control=False, desired_speed=0.0),
         sim=SimParams(duration=3.0),
     )
     result = cfg.run()
     metrics = hop_metrics(result)
-    apex = [h.apex_height for h in metrics.hops]
-    assert len(apex) >= 2
-    assert apex[1] > apex[0] or result.status == "fell"
+    start_height = result.hip[0, 1]
+    assert metrics.hops[0].apex_height > start_height + 0.1, (metrics.hops[0], start_height)
+    assert result.status == "fell", result.message
+    # With height control (the default) the same hop is held near apex_height.
+    regulated = hop_metrics(get_scenario("paper").with_changes(sim=SimParams(duration=1.0)).run())
+    assert regulated.hops[0].apex_height < start_height

@@ -135,6 +135,20 @@ def test_forward_dynamics_solves_reference_eq20(
         assert_rel_close(actual, expected, RTOL_REFERENCE, "qdd")
 
 
+def test_flight_joint_torques_give_the_asked_joint_accelerations(
+    hopper: HopperModel, data: pin.Data, reference: lr.ReferenceDynamics
+) -> None:
+    """The flight feedforward's inverse dynamics, run forward through the sympy reference
+    with no contact force: the joints accelerate as asked, and the base as it must."""
+    rng = np.random.default_rng(SEED + 2)
+    for q, v in STATES:
+        a_j = rng.uniform(-50.0, 50.0, 3)
+        tau = dyn.flight_joint_torques(hopper, data, q, v, a_j)
+        Q = np.concatenate([np.zeros(3), tau])
+        qdd = np.linalg.solve(reference.M(q), Q - reference.C(q, v) - reference.G(q))
+        assert_rel_close(qdd[3:], a_j, RTOL_REFERENCE, "joint accelerations")
+
+
 def test_mass_matrix_symmetric_positive_definite(hopper: HopperModel, data: pin.Data) -> None:
     for q, _ in STATES:
         M = dyn.mass_matrix(hopper, data, q)

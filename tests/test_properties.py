@@ -74,6 +74,8 @@ FIELDS: list[Field] = [
     Field("flight_plan", "retraction", "float", 0.0),
     Field("flight_plan", "min_swing_time", "float", 0.0, True),
     Field("flight_plan", "rearm_height", "float", 0.0),
+    Field("flight_plan", "landing_match", "float", 0.0, False, 0.95),
+    Field("flight_plan", "landing_time", "float", 0.0),
 ]
 TABLES = ("ground", "controller", "flight_plan", "sim")
 

@@ -26,6 +26,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..dynamics import flight_joint_torques
 from ..model import HopperModel
 from ..params import ControllerParams
 from .base import Phase
@@ -39,7 +40,12 @@ class FlightPlan:
     The leg angle moves from its lift-off value to the foot-placement angle
     along a minimum-jerk profile over ``swing_fraction`` of the predicted
     flight time; the leg length dips by ``retraction`` at mid-swing (so the
-    foot clears the ground) and is back at L_0 before touchdown.
+    foot clears the ground) and is back at L_0 when the swing ends. Over the
+    last ``landing_time`` before the predicted touchdown the leg then takes up
+    ``landing_match`` of the hip's motion, so that the foot meets the ground at
+    (1 - ``landing_match``) times the hip's velocity rather than at all of it
+    (a partial ground-speed match, in x and z): see
+    :meth:`HoppingController.leg_reference`.
     """
 
     swing_fraction: float = 0.6
@@ -50,6 +56,15 @@ class FlightPlan:
     """Shortest swing [s], for very low hops."""
     rearm_height: float = 0.01
     """Both soles must rise this high after lift-off before a touchdown counts [m]."""
+    landing_match: float = 0.7
+    """Share of the hip's velocity the leg takes up at touchdown [1]; 0 lands the foot at the
+    hip's velocity, 1 would hold it still above the ground (so it stays below 1)."""
+    landing_time: float = 0.1
+    """Time before the predicted touchdown over which the landing match is blended in [s]."""
+
+
+#: Time step of the finite differences that give the flight reference's rates [s].
+_REFERENCE_STEP = 1e-3
 
 
 def _min_jerk(s: float) -> tuple[float, float]:
@@ -93,6 +108,8 @@ class HoppingController:
         self.spring_stiffness = 0.0
         self.torque_velocity_jacobian = np.zeros((3, 6))
         self._tau = np.zeros(3)
+        self._joint_acceleration = np.zeros(3)
+        self._dynamics_data = hopper.create_data()
         self.reset(0.0, np.zeros(6), np.zeros(6))
 
     # ------------------------------------------------------------------ state
@@ -137,13 +154,32 @@ class HoppingController:
         self._flight_start = t
         self._angle0 = math.atan2(s.leg[0], s.leg[1])
         self._length0 = math.hypot(s.leg[0], s.leg[1])
-        # Predicted time until the hip is back at touchdown height (ballistic).
-        z_hip = q[1] + s.leg[1]
-        zd = s.hip_velocity[1]
-        z_td = self.sole + self.params.leg_rest_length * 0.98
-        disc = zd * zd + 2.0 * self.g * (z_hip - z_td)
+        # The centre of mass is ballistic in flight; the hip is predicted as the
+        # centre of mass plus its offset at lift-off (the leg's swing moves the
+        # hip against the centre of mass by about a centimetre).
+        com, vcom = s.data.com[0], s.data.vcom[0]
+        self._com0 = (float(com[0]), float(com[2]))
+        self._com_velocity0 = (float(vcom[0]), float(vcom[2]))
+        self._hip_offset = (q[0] + s.leg[0] - self._com0[0], q[1] + s.leg[1] - self._com0[1])
+        # Predicted time until the hip is back at its touchdown height, that of a
+        # leg of length L0 at the foot-placement offset.
+        L0 = self.params.leg_rest_length
+        x_f = self._clipped_placement(self._com_velocity0[0])
+        z_td = self.sole + math.sqrt(L0 * L0 - x_f * x_f) - self._hip_offset[1]
+        zc, zd = self._com0[1], self._com_velocity0[1]
+        disc = zd * zd + 2.0 * self.g * (zc - z_td)
         t_flight = (zd + math.sqrt(disc)) / self.g if disc > 0.0 else 0.0
+        self._touchdown_eta = t + t_flight
+        self._touchdown_hip = self._predicted_hip(self._touchdown_eta)
         self._swing_time = max(self.plan.min_swing_time, self.plan.swing_fraction * t_flight)
+
+    def _predicted_hip(self, t: float) -> tuple[float, float]:
+        """The hip's ballistic path in this flight (see ``_start_flight``)."""
+        dt = t - self._flight_start
+        return (
+            self._com0[0] + self._hip_offset[0] + self._com_velocity0[0] * dt,
+            self._com0[1] + self._hip_offset[1] + (self._com_velocity0[1] - 0.5 * self.g * dt) * dt,
+        )
 
     # ------------------------------------------------------------------ policy
     def foot_placement(self, xd: float) -> float:
@@ -160,44 +196,77 @@ class HoppingController:
             xd * self.stance_duration / 2.0 + p.foot_placement_gain * error + self._placement_offset
         )
 
-    def _flight_reference(self, t: float, xd: float) -> tuple[float, float, float, float]:
-        """Desired leg angle and length and their rates at time t of the flight."""
+    def _clipped_placement(self, xd: float) -> float:
+        L0 = self.params.leg_rest_length
+        return max(-0.8 * L0, min(0.8 * L0, self.foot_placement(xd)))
+
+    def leg_reference(self, t: float, xd: float) -> tuple[float, float]:
+        """The ankle-to-hip vector wanted at time t of the flight, in the world [m].
+
+        The swing (see :class:`FlightPlan`) moves the leg, in polar form, from its
+        lift-off angle and length to the foot-placement angle at length L0:
+        l_s(t). The landing then takes off the share r = ``landing_match`` of
+        the hip's remaining path to the predicted touchdown time T,
+
+        .. math:: l(t) = l_s(t) - r\\,w(t)\\,(H(T) - H(t)),
+
+        with H the hip's ballistic path and w a minimum-jerk blend from 0 to 1
+        over the last ``landing_time``. At T the leg is at L0 at the placement
+        angle, and the foot, at H - l, moves at (1 - r) dH/dt.
+        """
+        return self._leg_reference(t, self._touchdown_angle(xd))
+
+    def _touchdown_angle(self, xd: float) -> float:
+        """The leg's world angle at touchdown, from the foot placement [rad]."""
+        L0 = self.params.leg_rest_length
+        x_f = self._clipped_placement(xd)
+        return math.atan2(-x_f, math.sqrt(L0 * L0 - x_f * x_f))
+
+    def _leg_reference(self, t: float, angle_td: float) -> tuple[float, float]:
         p, plan = self.params, self.plan
         L0 = p.leg_rest_length
-        x_f = self.foot_placement(xd)
-        x_f = max(-0.8 * L0, min(0.8 * L0, x_f))
-        angle_td = math.atan2(-x_f, math.sqrt(L0 * L0 - x_f * x_f))
-        T = self._swing_time
-        s = (t - self._flight_start) / T
-        b, db = _min_jerk(s)
+        s = (t - self._flight_start) / self._swing_time
+        b, _ = _min_jerk(s)
         angle = self._angle0 + (angle_td - self._angle0) * b
-        d_angle = (angle_td - self._angle0) * db / T
-        # Length: from the lift-off length to L0, dipping by `retraction` mid-swing.
-        if 0.0 < s < 1.0:
-            dip = plan.retraction * math.sin(math.pi * s)
-            d_dip = plan.retraction * math.pi * math.cos(math.pi * s) / T
-        else:
-            dip = d_dip = 0.0
+        # From the lift-off length to L0, dipping by `retraction` mid-swing (sin^2:
+        # no step in the rate at either end).
+        dip = plan.retraction * math.sin(math.pi * s) ** 2 if 0.0 < s < 1.0 else 0.0
         length = self._length0 + (L0 - self._length0) * b - dip
-        d_length = (L0 - self._length0) * db / T - d_dip
-        return angle, d_angle, length, d_length
+        dx, dz = length * math.sin(angle), length * math.cos(angle)
+        if plan.landing_match > 0.0 and plan.landing_time > 0.0:
+            T = self._touchdown_eta
+            w, _ = _min_jerk((t - (T - plan.landing_time)) / plan.landing_time)
+            if w > 0.0:
+                hx, hz = self._predicted_hip(t)
+                Hx, Hz = self._touchdown_hip
+                k = plan.landing_match * w
+                dx -= k * (Hx - hx)
+                dz -= k * (Hz - hz)
+        return dx, dz
 
     def _flight_torque(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
-        """Implements eq. (21).
+        """Implements eq. (21), with the reference's own acceleration fed forward.
 
         .. math::
             \\tau_i = K_p (\\theta_{di} - \\theta_i) + K_d (\\dot\\theta_{di} - \\dot\\theta_i)
+            + \\tau_{ff,i}
+
+        The shank's and thigh's world angles come from :meth:`leg_reference` by
+        inverse kinematics, their rates and accelerations from second-order
+        forward differences (the reference starts afresh at lift-off, so no
+        difference reaches back before it). tau_ff (``flight_feedforward``) is
+        the floating robot's inverse dynamics for those accelerations.
         """
         p = self.params
-        angle, d_angle, length, d_length = self._flight_reference(t, self.sensor.com_velocity_x)
-        # Ankle-to-hip vector wanted, in the world, and its rate.
-        dx, dz = length * math.sin(angle), length * math.cos(angle)
-        ddx = d_length * math.sin(angle) + length * math.cos(angle) * d_angle
-        ddz = d_length * math.cos(angle) - length * math.sin(angle) * d_angle
-        psi1, psi2 = leg_inverse_kinematics(dx, dz, self.l1, self.l2)
-        eps = 1e-4
-        psi1b, psi2b = leg_inverse_kinematics(dx + eps * ddx, dz + eps * ddz, self.l1, self.l2)
-        dpsi1, dpsi2 = (psi1b - psi1) / eps, (psi2b - psi2) / eps
+        xd = self.sensor.com_velocity_x
+        h = _REFERENCE_STEP
+        l1, l2 = self.l1, self.l2
+        angle_td = self._touchdown_angle(xd)
+        psi1, psi2 = leg_inverse_kinematics(*self._leg_reference(t, angle_td), l1, l2)
+        psi1b, psi2b = leg_inverse_kinematics(*self._leg_reference(t + h, angle_td), l1, l2)
+        psi1c, psi2c = leg_inverse_kinematics(*self._leg_reference(t + 2 * h, angle_td), l1, l2)
+        dpsi1 = (4.0 * psi1b - 3.0 * psi1 - psi1c) / (2.0 * h)
+        dpsi2 = (4.0 * psi2b - 3.0 * psi2 - psi2c) / (2.0 * h)
         pitch = q[2] + q[3] + q[4] + q[5]
         pitch_rate = v[2] + v[3] + v[4] + v[5]
         # Foot parallel to the ground (beta_d = 0), segments at psi1, psi2 in the
@@ -207,9 +276,19 @@ class HoppingController:
         th_d = (q[2] + q[3], psi2 - psi1, pitch - psi2)
         thd_d = (v[2] + v[3], dpsi2 - dpsi1, pitch_rate - dpsi2)
         kp, kd = p.flight_kp, p.flight_kd
+        tau = self._tau
         for i in range(3):
-            self._tau[i] = kp * (th_d[i] - q[3 + i]) + kd * (thd_d[i] - v[3 + i])
-        # d tau / d v of this law: the references use the measured rates.
+            tau[i] = kp * (th_d[i] - q[3 + i]) + kd * (thd_d[i] - v[3 + i])
+        if p.flight_feedforward:
+            # The reference's joint accelerations, with the foot and the body held
+            # at constant angles (beta_dd = 0, pitch_dd = 0).
+            ddpsi1 = (psi1 - 2.0 * psi1b + psi1c) / (h * h)
+            ddpsi2 = (psi2 - 2.0 * psi2b + psi2c) / (h * h)
+            a_j = self._joint_acceleration
+            a_j[0], a_j[1], a_j[2] = ddpsi1, ddpsi2 - ddpsi1, -ddpsi2
+            tau += flight_joint_torques(self.hopper, self._dynamics_data, q, v, a_j)
+        # d tau / d v of this law: the references use the measured rates (the
+        # feedforward's Coriolis terms are left out).
         G = self.torque_velocity_jacobian
         G[:] = 0.0
         G[0, 2] = kd  # ankle: kd (betadot + th1dot - th1dot)
