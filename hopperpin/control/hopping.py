@@ -2,7 +2,10 @@
 
 * Flight (Section III.A): the joint PD of eq. (21) tracks a designed
   trajectory that swings the leg to Raibert's foot placement, keeps the foot
-  parallel to the ground and brings the leg to its touchdown length L_0.
+  parallel to the ground and brings the leg to its touchdown length L_0,
+  landing the foot at a fraction of the hip's velocity; by default
+  (``ControllerParams.flight_feedforward``) the floating robot's inverse
+  dynamics feed the reference's accelerations forward.
 * Stance (Sections III.B-C): the virtual spring of eqs. (25)-(26) between
   ankle and hip, mapped to the ankle and knee by J^T (eqs. (23), (27)); the
   hip holds the body upright with a PD to the reference of eq. (24). By
