@@ -161,6 +161,15 @@ def _nanrange(x: np.ndarray) -> tuple[float, float]:
     return (float(x.min()), float(x.max())) if x.size else (float("nan"), float("nan"))
 
 
+def point_mass_carries(
+    result: SimResult, load_fraction: float = 0.1, gravity: float = 9.81
+) -> np.ndarray:
+    """Samples where the point mass of eq. (22) carries at least ``load_fraction`` of its
+    weight: zddot_c + g >= load_fraction g. Eq. (22) divides by zddot_c + g, so it is
+    ill-conditioned (0/0 in free fall) below that. Shape (N,) of bool."""
+    return np.asarray(result.hip_acceleration[:, 1]) + gravity >= load_fraction * gravity
+
+
 def hop_metrics(
     result: SimResult,
     *,
@@ -199,7 +208,7 @@ def hop_metrics(
     fz = result.contact_force[:, :, 1].sum(axis=1)
     loaded = stance & (fz >= load_fraction * mass * gravity)
     # Eq. (22) divides by zddot_c + g: the point mass must carry load too.
-    hip_loaded = stance & (result.hip_acceleration[:, 1] + gravity >= load_fraction * gravity)
+    hip_loaded = stance & point_mass_carries(result, load_fraction, gravity)
     ankle_x = result.ankle[:, 0]
     cop = result.zmp_cop - ankle_x
     pm = result.zmp_point_mass - ankle_x

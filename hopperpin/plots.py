@@ -23,6 +23,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .exceptions import MissingOptionalDependency
+from .metrics import point_mass_carries
 from .results import SimResult, atomic_write
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -165,9 +166,9 @@ def fig10(
     Both estimates are shown: the centre of pressure of the contact forces and
     the point-mass ZMP of eq. (22). They are NaN in flight, hence the gaps.
     Eq. (22) divides by zddot_c + g, which is 0 in free fall: it is drawn where
-    the point mass carries at least ``load_fraction`` of its weight, as
-    :func:`hopperpin.metrics.hop_metrics` counts it. The heel and toe positions
-    bound the support.
+    the point mass carries at least ``load_fraction`` of its weight
+    (:func:`hopperpin.metrics.point_mass_carries`, as the hop metrics count it).
+    The heel and toe positions bound the support.
 
     Args:
         result: The run.
@@ -178,8 +179,7 @@ def fig10(
     hopper = hopper or _hopper_for(result)
     fig, (ax,) = _figure()
     ankle_x = np.asarray(result.ankle[:, 0], dtype=float)
-    g = hopper.gravity
-    carried = np.asarray(result.hip_acceleration[:, 1]) + g >= load_fraction * g
+    carried = point_mass_carries(result, load_fraction, hopper.gravity)
     ax.plot(
         result.t,
         np.where(carried, np.asarray(result.zmp_point_mass) - ankle_x, np.nan),
