@@ -31,7 +31,7 @@ names a shipped scenario as its base and overrides some of its fields::
 The tables ``[ground]``, ``[controller]`` and ``[sim]`` take the fields of
 :class:`~hopperpin.params.GroundParams`, :class:`~hopperpin.params.ControllerParams`
 and :class:`~hopperpin.params.SimParams`; ``[flight_plan]`` those of
-:class:`~hopperpin.control.hopping.FlightPlan`. Since a TOML key cannot be both
+:class:`~hopperpin.params.FlightPlan`. Since a TOML key cannot be both
 a value and a table, the controller's kind is the top-level ``controller_kind``;
 a top-level string ``controller = "hold"`` is accepted for it when the file has
 no ``[controller]`` table.
@@ -65,10 +65,9 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-from .control.hopping import FlightPlan
 from .exceptions import ConfigError, ModelError, ParameterError
 from .model import COORDINATE_NAMES, HopperModel, load_model
-from .params import INTEGRATORS, ControllerParams, GroundParams, SimParams
+from .params import INTEGRATORS, ControllerParams, FlightPlan, GroundParams, SimParams
 from .scenarios import CONTROLLERS, SCENARIOS, InitialState, RunConfig, get_scenario
 
 __all__ = ["StiffnessWarning", "check_step_size", "dump_config", "load_config"]
@@ -99,17 +98,6 @@ class _FieldSpec:
     maximum: float | None = None
 
 
-#: Ranges of the flight-plan fields, which the FlightPlan dataclass does not check:
-#: name -> (unit, minimum, strict, maximum).
-_FLIGHT_PLAN_LIMITS: dict[str, tuple[str, float, bool, float | None]] = {
-    "swing_fraction": ("1", 0.0, True, 1.0),
-    "retraction": ("m", 0.0, False, None),
-    "min_swing_time": ("s", 0.0, True, None),
-    "rearm_height": ("m", 0.0, False, None),
-    "landing_match": ("1", 0.0, False, 0.95),
-    "landing_time": ("s", 0.0, False, None),
-}
-
 _KINDS: dict[Any, str] = {float: "float", int: "int", bool: "bool", str: "str"}
 
 
@@ -137,10 +125,8 @@ def _specs(cls: type) -> dict[str, _FieldSpec]:
             symbol=meta.get("symbol", ""),
             minimum=meta.get("minimum"),
             strict=bool(meta.get("strict", False)),
+            maximum=meta.get("maximum"),
         )
-        if cls is FlightPlan and f.name in _FLIGHT_PLAN_LIMITS:
-            unit, lo, strict, hi = _FLIGHT_PLAN_LIMITS[f.name]
-            spec = replace(spec, unit=unit, minimum=lo, strict=strict, maximum=hi)
         out[f.name] = spec
     return out
 

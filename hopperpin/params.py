@@ -116,6 +116,16 @@ class ControllerParams:
     """Virtual leg spring stiffness K_s2 once the point mass rises, eq. (26)."""
     leg_rest_length: float = _param(0.5196, "L_0", "m", minimum=0.0, strict=True)
     """Natural length L_0 of the virtual spring and the flight leg length, eq. (26)."""
+    spring_preload: float = _param(50.0, "F_p", "N", minimum=0.0)
+    """Preload F_p of the virtual leg spring [N]: eq. (26) becomes
+    f_s = (F_p + K_s max(0, L_0 - L)) e_s, a spring held compressed against a stop at L_0,
+    as on Raibert's hoppers. Not in the paper (0 gives its eq. (26)). Eq. (22) divides by
+    the point mass's vertical load zddot_c + g; an unloaded spring leaves the hip in free
+    fall for the first and last milliseconds of each stance, where eq. (22) is 0/0 and left
+    the foot by metres. With 50 N (0.47 of the weight) the hip carries load from the first
+    sample of each stance to the last; 40-60 N keep eq. (22) on the foot in every stance of
+    the paper's run (docs/control.md). The preload's work cancels over a stance, which
+    starts and ends at L_0."""
     stance_kp: float = _param(300.0, "K_p", "N m/rad", minimum=0.0)
     """Proportional gain of the stance hip servo to the reference of eq. (24). The paper
     gives no value for this servo; 300 N m/rad with ``stance_kd`` = 30 rights the body
@@ -182,8 +192,46 @@ class ControllerParams:
     torque is bounded to 2 f_z (room - margin), room being the target's distance to the
     nearer end of the foot. The margin takes the legs' own inertia (0.9 of 10.9 kg), which
     the light-leg statics leave out."""
-    touchdown_height: float = _param(0.0005, "", "m", minimum=0.0)
-    """A foot point counts as touching when it is this close to z = 0 [m] (foot switch)."""
+    touchdown_height: float = _param(0.0, "", "m", minimum=0.0)
+    """A foot point counts as touching when it is this close to z = 0 [m] (foot switch).
+    0, a switch that closes on contact: with the preloaded spring, a switch that closes
+    early pushes the free foot down and the hip up for that time, away from eq. (22)'s
+    line through the foot (0.5 mm, 1 ms early at the landing's 0.4 m/s, put eq. (22) 2 cm
+    past the heel)."""
+
+    def __post_init__(self) -> None:
+        _validate(self)
+
+
+@dataclass(frozen=True)
+class FlightPlan:
+    """How the flight trajectory is shaped (not in the paper).
+
+    The leg angle moves from its lift-off value to the foot-placement angle
+    along a minimum-jerk profile over ``swing_fraction`` of the predicted
+    flight time; the leg length dips by ``retraction`` at mid-swing (so the
+    foot clears the ground) and is back at L_0 when the swing ends. Over the
+    last ``landing_time`` before the predicted touchdown the leg then takes up
+    ``landing_match`` of the hip's motion, so that the foot meets the ground at
+    (1 - ``landing_match``) times the hip's velocity rather than at all of it
+    (a partial ground-speed match, in x and z): see
+    :meth:`hopperpin.control.hopping.HoppingController.leg_reference`.
+    """
+
+    swing_fraction: float = _param(0.6, "", "1", minimum=0.0, strict=True, maximum=1.0)
+    """Share of the predicted flight time taken by the swing [1]."""
+    retraction: float = _param(0.05, "", "m", minimum=0.0)
+    """Leg shortening at mid-swing [m]."""
+    min_swing_time: float = _param(0.08, "", "s", minimum=0.0, strict=True)
+    """Shortest swing [s], for very low hops."""
+    rearm_height: float = _param(0.01, "", "m", minimum=0.0)
+    """Both soles must rise this high after lift-off before a touchdown counts [m]."""
+    landing_match: float = _param(0.85, "r", "1", minimum=0.0, maximum=0.95)
+    """Share r of the hip's velocity the leg takes up at touchdown [1]; 0 lands the foot at
+    the hip's velocity, 1 would hold it still above the ground (so it is at most 0.95).
+    0.85 from a sweep over {0.7, 0.85, 0.9} with the preloaded spring (docs/control.md)."""
+    landing_time: float = _param(0.1, "", "s", minimum=0.0)
+    """Time before the predicted touchdown over which the landing match is blended in [s]."""
 
     def __post_init__(self) -> None:
         _validate(self)

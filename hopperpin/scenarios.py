@@ -16,11 +16,11 @@ from typing import Any
 import numpy as np
 
 from .control.base import Controller
-from .control.hopping import FlightPlan, HoppingController
+from .control.hopping import HoppingController
 from .control.passive import JointHold, ZeroTorque
 from .exceptions import ParameterError
 from .model import HopperModel, load_model
-from .params import ControllerParams, GroundParams, SimParams
+from .params import ControllerParams, FlightPlan, GroundParams, SimParams
 from .results import SimResult
 from .sim import simulate
 

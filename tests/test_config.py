@@ -13,8 +13,7 @@ import pytest
 import hopperpin.config
 from hopperpin import ConfigError, ParameterError, default_urdf_path
 from hopperpin.config import StiffnessWarning, check_step_size, dump_config, load_config
-from hopperpin.control.hopping import FlightPlan
-from hopperpin.params import ControllerParams, GroundParams, SimParams
+from hopperpin.params import ControllerParams, FlightPlan, GroundParams, SimParams
 from hopperpin.scenarios import SCENARIOS, InitialState, RunConfig, get_scenario
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
@@ -348,3 +347,39 @@ def test_module_docstring_example_loads(tmp_path: Path) -> None:
     assert cfg.ground.normal_stiffness == 2.0e4
     assert cfg.sim.control_decimation == 10
     assert Path(cfg.model_path) == (tmp_path / "urdf" / "hopper.urdf").resolve()
+
+
+# --------------------------------------------------------------------------- built in code
+@pytest.mark.parametrize(
+    ("cls", "field", "value", "words"),
+    [
+        (FlightPlan, "landing_match", 1.0, "must be <= 0.95"),
+        (FlightPlan, "swing_fraction", 0.0, "must be > 0.0"),
+        (FlightPlan, "retraction", -0.01, "must be >= 0.0"),
+        (FlightPlan, "landing_time", float("nan"), "must be finite"),
+        (FlightPlan, "min_swing_time", "0.1", "must be a number"),
+        (ControllerParams, "spring_preload", -1.0, "must be >= 0.0"),
+        (ControllerParams, "zmp_split", 1.5, "must be <= 1.0"),
+    ],
+)
+def test_parameters_are_validated_when_built(cls, field, value, words) -> None:
+    """A parameter object built in code checks itself, as one read from a file does: the
+    error names the class, the field and the value."""
+    with pytest.raises(ParameterError, match=words) as info:
+        cls(**{field: value})
+    assert info.value.field == field
+    assert f"{cls.__name__}.{field}" in str(info.value)
+    assert repr(value) in str(info.value)
+
+
+@pytest.mark.parametrize(
+    ("text", "field"),
+    [
+        ("[flight_plan]\nlanding_match = 0.96\n", "flight_plan.landing_match"),
+        ("[controller]\nzmp_split = 1.01\n", "controller.zmp_split"),
+    ],
+)
+def test_config_rejects_values_above_a_fields_maximum(tmp_path: Path, text: str, field: str):
+    err = load_error(write(tmp_path, text))
+    assert err.field == field
+    assert "must be <=" in str(err)

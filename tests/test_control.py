@@ -6,6 +6,7 @@ run hopping in place), from the logged results alone.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -22,7 +23,10 @@ BETA_TOUCHDOWN_BOUND = 0.005
 
 @pytest.fixture(scope="module")
 def paper_run():
+    # Every step logged, as the issue's check runs it (--log-every 1): a ZMP excursion of a
+    # single 0.1 ms step must not fall between samples.
     cfg = get_scenario("paper")
+    cfg = cfg.with_changes(sim=dataclasses.replace(cfg.sim, log_every=1))
     result = cfg.run()
     return result, hop_metrics(result)
 
@@ -76,7 +80,7 @@ def test_paper_ankle_law_gives_no_heel_to_toe_travel():
     zero for a spring along the leg, and the CoP stays within millimetres of the point under
     the ankle, following -l0 f_x / f_z: no heel-to-toe travel (docs/control.md)."""
     cfg = get_scenario("paper").with_changes(
-        controller=ControllerParams(zmp_control=False),
+        controller=ControllerParams(zmp_control=False, spring_preload=0.0),
         sim=SimParams(duration=8.0),
     )
     result = cfg.run()
@@ -106,30 +110,74 @@ def test_zmp_travels_heel_to_toe(paper_run):
     assert np.all(cop[2:] > 0.0), cop
 
 
-def test_point_mass_zmp_inside_the_foot_in_every_stance(paper_run):
-    """Eq. (22) with the point mass at the hip, over the loaded stance: the samples where
-    the foot and the point mass both carry at least 10 % of the weight (eq. (22) divides by
-    zddot_c + g, and is 0/0 in free fall).
+def _stance_intervals(result):
+    """(start, stop) sample indices of each stance phase of the controller (phase != 0)."""
+    stance = (result.phase != 0).astype(np.int8)
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], stance, [0]])))
+    return list(zip(edges[::2], edges[1::2], strict=True))
 
-    From hop 3 every such sample is inside [heel, toe]. Hop 2 has one sample 2 mm past the
-    toe, 4 ms after touchdown at 11 % load; hop 1, the landing from the drop at rest (3 m/s),
-    is outside in its first and last milliseconds (docs/control.md).
-    """
+
+def test_point_mass_zmp_inside_the_foot_at_every_stance_sample(paper_run):
+    """Eq. (22) with the point mass at the hip, x_c - xddot_c z_c / (zddot_c + g), computed
+    here from the logged hip kinematics, at every logged step of every stance (the
+    controller's phase), hop 1 included: inside [heel, toe] of the foot's logged contact
+    points, with room to spare. No load gate is needed: the preloaded spring
+    (``spring_preload``) has the point mass carry at least a third of its weight from the
+    first step of each stance to the last, so eq. (22) never divides by nearly zero."""
     result, metrics = paper_run
-    heel, toe = metrics.support
-    for hop in metrics.hops[2:]:
-        assert hop.point_mass_margin > 0.002, hop
-        assert hop.point_mass_inside_after == 0.0, hop
-    assert 0.0 <= metrics.hops[1].point_mass_inside_after <= 0.005, metrics.hops[1]
-    # From 20 ms after touchdown on, every loaded sample is inside with room to spare.
-    weight = result.meta["total_mass"] * G
     stance = result.phase != 0
-    loaded = stance & (result.contact_force[:, :, 1].sum(axis=1) >= 0.1 * weight)
-    loaded &= result.hip_acceleration[:, 1] + G >= 0.1 * G
-    late = loaded & (_time_since_touchdown(result, metrics.hops[1:]) >= 0.02)
-    pm = result.zmp_point_mass[late] - result.ankle[late, 0]
-    assert pm.size > 1000
-    assert heel + 0.02 < pm.min() and pm.max() < toe - 0.02, (pm.min(), pm.max())
+    x_c, z_c = result.hip[stance].T
+    xdd_c, zdd_c = result.hip_acceleration[stance].T
+    assert np.all(zdd_c + G > 0.33 * G), (zdd_c + G).min() / G
+    p = x_c - xdd_c * z_c / (zdd_c + G)
+    np.testing.assert_allclose(result.zmp_point_mass[stance], p, rtol=0.0, atol=1e-12)
+    heel = result.contact_points[stance, 0, 0]
+    toe = result.contact_points[stance, 1, 0]
+    margin = np.minimum(p - heel, toe - p)
+    assert margin.min() > 0.005, margin.min()
+    # From 20 ms after touchdown on, past the landing, with 2 cm to spare.
+    late = _time_since_touchdown(result, metrics.hops)[stance] >= 0.02
+    assert late.sum() > 10000
+    assert margin[late].min() > 0.02, margin[late].min()
+    # Every stance is there, and every one is inside.
+    intervals = _stance_intervals(result)
+    assert len(intervals) >= len(metrics.hops) >= 36
+    for start, stop in intervals:
+        k = slice(start, stop)
+        pk = result.zmp_point_mass[k]
+        assert np.all(np.isfinite(pk))
+        assert np.all((result.contact_points[k, 0, 0] < pk) & (pk < result.contact_points[k, 1, 0]))
+
+
+def test_cop_inside_the_foot_at_every_stance_sample(paper_run):
+    """The centre of pressure of the logged contact forces is defined (the foot bears load)
+    at every step of every stance, and lies on the sole, between the logged heel and toe."""
+    result, _ = paper_run
+    stance = result.phase != 0
+    cop = result.zmp_cop[stance]
+    assert np.all(np.isfinite(cop))
+    heel = result.contact_points[stance, 0, 0]
+    toe = result.contact_points[stance, 1, 0]
+    assert np.all((heel <= cop) & (cop <= toe))
+
+
+def test_spring_force_is_the_preloaded_eq_26(paper_run):
+    """The logged spring force's vertical part is eq. (26) with the preload, recomputed from
+    the logged hip and ankle: f_z = (F_p + K_s max(0, L_0 - L)) (z_hip - z_ankle) / L, with
+    K_s the logged stiffness, K_s1 until the hip stops descending."""
+    result, _ = paper_run
+    ctl = result.meta["config"]["controller"]
+    # Sample k logs the force held over the step that ends at t_k, set from the state at
+    # t_(k-1) (every step is logged here).
+    k = np.flatnonzero(result.phase != 0)
+    leg = result.hip[k - 1] - result.ankle[k - 1]
+    L = np.hypot(leg[:, 0], leg[:, 1])
+    K = result.spring_stiffness[k]
+    f = ctl["spring_preload"] + K * np.maximum(0.0, ctl["leg_rest_length"] - L)
+    np.testing.assert_allclose(result.spring_force[k, 1], f * leg[:, 1] / L, rtol=1e-9, atol=1e-9)
+    assert np.all(np.hypot(*result.spring_force[k].T) >= ctl["spring_preload"] * 0.95)
+    compression = result.phase == 1
+    assert np.all(result.spring_stiffness[compression] == ctl["compression_stiffness"])
 
 
 def test_foot_lands_at_a_fraction_of_the_hips_velocity(paper_run):

@@ -25,45 +25,16 @@ its gain), the choices are documented at :class:`FlightPlan` and in
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 import numpy as np
 
 from ..dynamics import flight_joint_torques
 from ..model import HopperModel
-from ..params import ControllerParams
+from ..params import ControllerParams, FlightPlan
 from .base import Phase
 from .kinematics import LegSensor, leg_inverse_kinematics
 
-
-@dataclass(frozen=True)
-class FlightPlan:
-    """How the flight trajectory is shaped (not in the paper).
-
-    The leg angle moves from its lift-off value to the foot-placement angle
-    along a minimum-jerk profile over ``swing_fraction`` of the predicted
-    flight time; the leg length dips by ``retraction`` at mid-swing (so the
-    foot clears the ground) and is back at L_0 when the swing ends. Over the
-    last ``landing_time`` before the predicted touchdown the leg then takes up
-    ``landing_match`` of the hip's motion, so that the foot meets the ground at
-    (1 - ``landing_match``) times the hip's velocity rather than at all of it
-    (a partial ground-speed match, in x and z): see
-    :meth:`HoppingController.leg_reference`.
-    """
-
-    swing_fraction: float = 0.6
-    """Share of the predicted flight time taken by the swing [1]."""
-    retraction: float = 0.05
-    """Leg shortening at mid-swing [m]."""
-    min_swing_time: float = 0.08
-    """Shortest swing [s], for very low hops."""
-    rearm_height: float = 0.01
-    """Both soles must rise this high after lift-off before a touchdown counts [m]."""
-    landing_match: float = 0.7
-    """Share of the hip's velocity the leg takes up at touchdown [1]; 0 lands the foot at the
-    hip's velocity, 1 would hold it still above the ground (so it stays below 1)."""
-    landing_time: float = 0.1
-    """Time before the predicted touchdown over which the landing match is blended in [s]."""
+__all__ = ["FlightPlan", "HoppingController"]
 
 
 #: Time step of the finite differences that give the flight reference's rates [s].
@@ -303,9 +274,11 @@ class HoppingController:
     def _thrust_stiffness(self, q: np.ndarray) -> float:
         """Decompression stiffness, chosen at the bottom of the stance.
 
-        With ``height_control`` the energy the spring will return, K Delta^2 / 2,
-        is set to lift the point mass from its height now to ``apex_height``:
-        K = 2 m g (h_apex - z) / Delta^2, kept within [minimum_decompression_stiffness, K_s2].
+        With ``height_control`` the energy the spring will return over the
+        compression Delta, F_p Delta + K Delta^2 / 2, is set to lift the point mass
+        from its height now to ``apex_height``:
+        K = 2 (m g (h_apex - z) - F_p Delta) / Delta^2, kept within
+        [minimum_decompression_stiffness, K_s2].
         """
         p, s = self.params, self.sensor
         if not p.height_control:
@@ -314,7 +287,8 @@ class HoppingController:
         if delta <= 1e-6:
             return p.decompression_stiffness
         z_hip = q[1] + s.leg[1]
-        K = 2.0 * self.hopper.total_mass * self.g * (p.apex_height - z_hip) / (delta * delta)
+        lift = self.hopper.total_mass * self.g * (p.apex_height - z_hip) - p.spring_preload * delta
+        K = 2.0 * lift / (delta * delta)
         return min(max(K, p.minimum_decompression_stiffness), p.decompression_stiffness)
 
     def _stance_torque(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
@@ -346,10 +320,10 @@ class HoppingController:
             else self._decompression_stiffness
         )
         L = math.hypot(s.leg[0], s.leg[1])
-        # eq. (25): unit vector along the spring; eq. (26): the spring force,
-        # which pushes and never pulls.
+        # eq. (25): unit vector along the spring; eq. (26) with the preload F_p:
+        # the spring pushes and never pulls.
         e_x, e_z = s.leg[0] / L, s.leg[1] / L
-        f = K_s * max(0.0, p.leg_rest_length - L)
+        f = p.spring_preload + K_s * max(0.0, p.leg_rest_length - L)
         f_x, f_z = f * e_x, f * e_z
         J = s.jacobian
         # Vertical impulse of the stance so far; a periodic hop's whole stance
