@@ -87,7 +87,13 @@ CHANNELS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
         "",
         "controller phase over the step: 0 flight, 1 compression, 2 decompression",
     ),
-    "spring_force": ((2,), "f8", "N", "virtual leg spring force (x, z) on the hip, eq. (26)"),
+    "spring_force": (
+        (2,),
+        "f8",
+        "N",
+        "virtual leg spring force (x, z) on the hip: eq. (26) with the preload, as aimed"
+        " by the stance law, held over the step",
+    ),
     "spring_stiffness": ((), "f8", "N/m", "virtual spring stiffness in use (0 in flight)"),
     "hip": ((2,), "f8", "m", "hip position (x, z) at t"),
     "hip_velocity": ((2,), "f8", "m/s", "hip velocity (x, z) at t"),

@@ -93,21 +93,23 @@ def test_paper_ankle_law_gives_no_heel_to_toe_travel():
 
 
 def test_zmp_travels_heel_to_toe(paper_run):
-    """Fig. 10: the ZMP travels from heel to toe in each stance.
+    """Fig. 10: the ZMP travels from heel to toe in every stance, hop 1 included.
 
-    Hop 1 is the landing from the drop, before a hop cycle has been measured (its
-    target is mid-foot); hops 2 and 3 right the body after the first, highest flight,
-    and in hop 3 the centre of pressure takes most of the sweep (0.10 m).
+    The roll-over target moves from heel to toe in step with the stance's vertical impulse:
+    W T_cycle for a periodic hop, and for hop 1, the landing from the drop before a cycle is
+    known, the impulse expected at touchdown. Hops 2 and 3 right the body after the first,
+    highest flight; there the centre of pressure takes more or less of the sweep.
     """
     _, metrics = paper_run
     point_mass = np.array([h.point_mass_travel for h in metrics.hops])
     cop = np.array([h.zmp_travel for h in metrics.hops])
     # Eq. (22) follows the roll-over target (0.08 m) plus its share of the hip torque.
-    assert np.all(point_mass[1:] > 0.06), point_mass
+    assert np.all(point_mass > 0.06), point_mass
     assert np.all(point_mass[3:] > 0.08), point_mass
     # The centre of pressure carries the other share, which opposes the sweep: it still
-    # moves toeward in every stance from hop 3, by less.
-    assert np.all(cop[2:] > 0.0), cop
+    # moves toeward in every stance, by less.
+    assert np.all(cop > 0.0), cop
+    assert np.median(cop) > 0.03, cop
 
 
 def _stance_intervals(result):
@@ -178,6 +180,18 @@ def test_spring_force_is_the_preloaded_eq_26(paper_run):
     assert np.all(np.hypot(*result.spring_force[k].T) >= ctl["spring_preload"] * 0.95)
     compression = result.phase == 1
     assert np.all(result.spring_stiffness[compression] == ctl["compression_stiffness"])
+
+
+def test_height_control_counts_the_preloads_work(paper_run):
+    """The decompression stiffness is chosen so that the spring's energy over the
+    compression Delta, F_p Delta + K Delta^2 / 2, lifts the point mass to ``apex_height``.
+    The preload's share, F_p Delta, is about 4 J (3.7 cm of apex for 10.9 kg): left out,
+    every apex would be that much too high. From hop 2 each apex is within 2 cm of the
+    target (the hip's height counts the legs' swing, which the energy balance leaves out)."""
+    result, metrics = paper_run
+    target = result.meta["config"]["controller"]["apex_height"]
+    apex = np.array([h.apex_height for h in metrics.hops[1:]])
+    assert np.all(np.abs(apex - target) < 0.02), apex
 
 
 def test_foot_lands_at_a_fraction_of_the_hips_velocity(paper_run):

@@ -98,6 +98,7 @@ class HoppingController:
         self._placement_offset = 0.0
         self._stance_impulse = 0.0
         self._cycle_time = 0.0
+        self._expected_impulse = math.inf
         self._last_time = t
         self._touchdown_x = 0.0
         self.last_mean_speed = math.nan
@@ -111,6 +112,17 @@ class HoppingController:
         """
         x_hip = q[0] + self.sensor.leg[0]
         self._stance_impulse = 0.0
+        if self.hops == 0:
+            # No cycle measured yet: the stance's vertical impulse expected from the
+            # momentum it must turn round, m (v_lo - v_td) + W T_s, with the lift-off
+            # speed that reaches apex_height from the hip's height now.
+            p = self.params
+            z_hip = q[1] + self.sensor.leg[1]
+            v_td = float(self.sensor.data.vcom[0][2])
+            v_lo = math.sqrt(2.0 * self.g * max(0.0, p.apex_height - z_hip))
+            self._expected_impulse = (
+                self.hopper.total_mass * (v_lo - v_td) + self._weight * p.stance_duration_guess
+            )
         if self.hops > 0:
             self._cycle_time = t - self.touchdown_time
             mean_speed = (x_hip - self._touchdown_x) / self._cycle_time
@@ -344,11 +356,12 @@ class HoppingController:
         else:
             # Roll-over target, from the ankle: heel to toe in step with the
             # vertical impulse delivered, so that its angular impulse about the
-            # ankle is zero; mid-foot in the first stance, before a cycle is known.
+            # ankle is zero. A periodic hop's stance delivers W T_cycle; the first
+            # stance, before a cycle is known, the impulse expected at touchdown.
             if self._cycle_time > 0.0:
                 share = min(1.0, self._stance_impulse / (self._weight * self._cycle_time))
             else:
-                share = 0.5
+                share = min(1.0, self._stance_impulse / self._expected_impulse)
             x_t = p.zmp_heel_target + (p.zmp_toe_target - p.zmp_heel_target) * share
             # The hip torque that keeps p - x_t = w tau3 / f_z and
             # c - x_t = -(1 - w) tau3 / f_z both in [lo, hi].
