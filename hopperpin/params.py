@@ -196,8 +196,8 @@ class ControllerParams:
     """A foot point counts as touching when it is this close to z = 0 [m] (foot switch).
     0, a switch that closes on contact: with the preloaded spring, a switch that closes
     early pushes the free foot down and the hip up for that time, away from eq. (22)'s
-    line through the foot (0.5 mm, 1 ms early at the landing's 0.4 m/s, put eq. (22) 2 cm
-    past the heel)."""
+    line through the foot (at 0.5 mm it closed about 1 ms early, and with preloads of
+    40-80 N eq. (22) was 5-10 cm outside the foot in every stance)."""
 
     def __post_init__(self) -> None:
         _validate(self)
