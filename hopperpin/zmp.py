@@ -46,7 +46,14 @@ def center_of_pressure(
     out = np.full(total.shape, np.nan)
     loaded = total > min_normal_force
     share = w[loaded][..., 1] / total[loaded]
-    out[loaded] = points[loaded][..., 0, 0] + share * sole[loaded][..., 0]
+    heel_x = points[loaded][..., 0, 0]
+    toe_x = points[loaded][..., 1, 0]
+    # Interpolated from the nearer end, so that a foot bearing on one point alone has its
+    # centre of pressure exactly at that point (heel + 1 * (toe - heel) can miss the toe
+    # by a rounding error, and put it outside the sole).
+    out[loaded] = np.where(
+        share <= 0.5, heel_x + share * (toe_x - heel_x), toe_x - (1.0 - share) * (toe_x - heel_x)
+    )
     return out
 
 
