@@ -112,13 +112,6 @@ def test_zmp_travels_heel_to_toe(paper_run):
     assert np.median(cop) > 0.03, cop
 
 
-def _stance_intervals(result):
-    """(start, stop) sample indices of each stance phase of the controller (phase != 0)."""
-    stance = (result.phase != 0).astype(np.int8)
-    edges = np.flatnonzero(np.diff(np.concatenate([[0], stance, [0]])))
-    return list(zip(edges[::2], edges[1::2], strict=True))
-
-
 def test_point_mass_zmp_inside_the_foot_at_every_stance_sample(paper_run):
     """Eq. (22) with the point mass at the hip, x_c - xddot_c z_c / (zddot_c + g), computed
     here from the logged hip kinematics, at every logged step of every stance (the
@@ -141,14 +134,9 @@ def test_point_mass_zmp_inside_the_foot_at_every_stance_sample(paper_run):
     late = _time_since_touchdown(result, metrics.hops)[stance] >= 0.02
     assert late.sum() > 10000
     assert margin[late].min() > 0.02, margin[late].min()
-    # Every stance is there, and every one is inside.
-    intervals = _stance_intervals(result)
-    assert len(intervals) >= len(metrics.hops) >= 36
-    for start, stop in intervals:
-        k = slice(start, stop)
-        pk = result.zmp_point_mass[k]
-        assert np.all(np.isfinite(pk))
-        assert np.all((result.contact_points[k, 0, 0] < pk) & (pk < result.contact_points[k, 1, 0]))
+    # The samples checked are those of every stance of the run.
+    touchdowns = np.count_nonzero(stance[1:] & ~stance[:-1])
+    assert touchdowns >= len(metrics.hops) >= 36
 
 
 def test_cop_inside_the_foot_at_every_stance_sample(paper_run):

@@ -2,8 +2,9 @@
 
 from __future__ import annotations
 
+from ..params import FlightPlan
 from .base import Controller, Phase
-from .hopping import FlightPlan, HoppingController
+from .hopping import HoppingController
 from .kinematics import LegSensor, leg_inverse_kinematics
 from .passive import JointHold, ZeroTorque
 

@@ -34,9 +34,6 @@ from ..params import ControllerParams, FlightPlan
 from .base import Phase
 from .kinematics import LegSensor, leg_inverse_kinematics
 
-__all__ = ["FlightPlan", "HoppingController"]
-
-
 #: Time step of the finite differences that give the flight reference's rates [s].
 _REFERENCE_STEP = 1e-3
 
@@ -97,38 +94,40 @@ class HoppingController:
         self._decompression_stiffness = self.params.decompression_stiffness
         self._placement_offset = 0.0
         self._stance_impulse = 0.0
-        self._cycle_time = 0.0
-        self._expected_impulse = math.inf
+        self._impulse_target = math.inf
         self._last_time = t
         self._touchdown_x = 0.0
         self.last_mean_speed = math.nan
         self._start_flight(t, q, v)
 
     def _on_touchdown(self, t: float, q: np.ndarray) -> None:
-        """Count the hop and update the learned neutral-point offset.
+        """Count the hop, update the learned neutral-point offset and set the
+        vertical impulse over which the roll-over target sweeps the foot.
 
         The speed that matters is the mean over the whole hop cycle: the hip's
         advance from the previous touchdown to this one, over the time taken.
+        A periodic hop's stance delivers W T_cycle; before a cycle is known, the
+        stance's impulse is the one expected from the momentum it must turn
+        round, m (v_lo - v_td) + W T_s, with v_lo the lift-off speed that reaches
+        ``apex_height`` from the hip's height now.
         """
+        p = self.params
         x_hip = q[0] + self.sensor.leg[0]
         self._stance_impulse = 0.0
         if self.hops == 0:
-            # No cycle measured yet: the stance's vertical impulse expected from the
-            # momentum it must turn round, m (v_lo - v_td) + W T_s, with the lift-off
-            # speed that reaches apex_height from the hip's height now.
-            p = self.params
             z_hip = q[1] + self.sensor.leg[1]
             v_td = float(self.sensor.data.vcom[0][2])
             v_lo = math.sqrt(2.0 * self.g * max(0.0, p.apex_height - z_hip))
-            self._expected_impulse = (
+            self._impulse_target = (
                 self.hopper.total_mass * (v_lo - v_td) + self._weight * p.stance_duration_guess
             )
-        if self.hops > 0:
-            self._cycle_time = t - self.touchdown_time
-            mean_speed = (x_hip - self._touchdown_x) / self._cycle_time
+        else:
+            cycle_time = t - self.touchdown_time
+            self._impulse_target = self._weight * cycle_time
+            mean_speed = (x_hip - self._touchdown_x) / cycle_time
             self.last_mean_speed = mean_speed
-            self._placement_offset += self.params.foot_placement_integral_gain * (
-                mean_speed - self.params.desired_speed
+            self._placement_offset += p.foot_placement_integral_gain * (
+                mean_speed - p.desired_speed
             )
         self.touchdown_time = t
         self._touchdown_x = x_hip
@@ -355,13 +354,9 @@ class HoppingController:
             G[2, 2:6] = -p.stance_kd
         else:
             # Roll-over target, from the ankle: heel to toe in step with the
-            # vertical impulse delivered, so that its angular impulse about the
-            # ankle is zero. A periodic hop's stance delivers W T_cycle; the first
-            # stance, before a cycle is known, the impulse expected at touchdown.
-            if self._cycle_time > 0.0:
-                share = min(1.0, self._stance_impulse / (self._weight * self._cycle_time))
-            else:
-                share = min(1.0, self._stance_impulse / self._expected_impulse)
+            # vertical impulse delivered (of the target set at touchdown), so that
+            # its angular impulse about the ankle is zero.
+            share = min(1.0, self._stance_impulse / self._impulse_target)
             x_t = p.zmp_heel_target + (p.zmp_toe_target - p.zmp_heel_target) * share
             # The hip torque that keeps p - x_t = w tau3 / f_z and
             # c - x_t = -(1 - w) tau3 / f_z both in [lo, hi].
