@@ -17,17 +17,16 @@ to it. The main entry points:
 from __future__ import annotations
 
 from .config import dump_config, load_config
-from .control import FlightPlan, HoppingController, JointHold, Phase, ZeroTorque
+from .control import FlightPlan, HeldTorque, HoppingController, JointHold, Phase, ZeroTorque
 from .exceptions import (
     ConfigError,
+    EngineUnavailable,
     FrameNotFound,
     HopperpinError,
     MissingOptionalDependency,
     ModelError,
     ParameterError,
     ResultsFormatError,
-    SimulationDiverged,
-    SimulationError,
 )
 from .metrics import HopMetrics, hop_metrics
 from .model import COORDINATE_NAMES, HopperModel, default_urdf_path, load_model
@@ -43,9 +42,11 @@ __all__ = [
     "SCENARIOS",
     "ConfigError",
     "ControllerParams",
+    "EngineUnavailable",
     "FlightPlan",
     "FrameNotFound",
     "GroundParams",
+    "HeldTorque",
     "HopMetrics",
     "HopperModel",
     "HopperpinError",
@@ -60,8 +61,6 @@ __all__ = [
     "RunConfig",
     "SimParams",
     "SimResult",
-    "SimulationDiverged",
-    "SimulationError",
     "Simulator",
     "ZeroTorque",
     "__version__",

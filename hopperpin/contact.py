@@ -70,6 +70,13 @@ class ContactPoint:
     mode: ContactMode
 
 
+def _relaxation(params: GroundParams, h: float) -> tuple[float, float]:
+    return (
+        math.exp(-h * params.normal_stiffness / params.normal_damping),
+        math.exp(-h * params.tangential_stiffness / params.tangential_damping),
+    )
+
+
 class GroundContact:
     """The contact law of eqs. (1)-(5), precomputed for one step size.
 
@@ -81,29 +88,37 @@ class GroundContact:
     def __init__(self, params: GroundParams, dt: float) -> None:
         self.params = params
         self.dt = float(dt)
-        # Relaxation factors of eqs. (2) and (5) over one step.
-        self._relax_z = math.exp(-dt * params.normal_stiffness / params.normal_damping)
-        self._relax_x = math.exp(-dt * params.tangential_stiffness / params.tangential_damping)
+        half = 0.5 * self.dt
+        # The step's and the half step's, computed once (a split step needs others).
+        self._relaxations = {h: _relaxation(params, h) for h in (self.dt, half)}
+
+    def relaxation(self, h: float) -> tuple[float, float]:
+        """Factors by which a free ground surface relaxes over h, eqs. (2) and (5) with no
+        force: ``exp(-h K_n / D_n)`` (normal) and ``exp(-h K_t / D_t)`` (tangential)."""
+        cached = self._relaxations.get(h)
+        return _relaxation(self.params, h) if cached is None else cached
 
     def evaluate(
-        self, z_H: float, xd_H: float, zd_H: float, x_g: float, z_g: float
+        self, z_H: float, xd_H: float, zd_H: float, x_g: float, z_g: float, h: float | None = None
     ) -> tuple[float, float, float, float, int]:
-        """Apply eqs. (1)-(5) at one point for one step.
+        """Apply eqs. (1)-(5) at one point for one step, from the point's state at its start.
 
         Args:
             z_H: Height of the point [m] (the undisturbed ground is z = 0).
             xd_H, zd_H: Velocity of the point [m/s].
             x_g, z_g: Ground displacements at the previous step [m].
+            h: The step [s]; ``None`` for ``dt``.
 
         Returns:
             ``(f_cx, f_cz, x_g, z_g, mode)``: the forces on the foot [N], the
             ground displacements after this step [m] and the ContactMode value.
         """
+        h = self.dt if h is None else h
         p = self.params
         K_n, D_n = p.normal_stiffness, p.normal_damping
-        K_t, D_t = p.tangential_stiffness, p.tangential_damping
+        relax_z, relax_x = self.relaxation(h)
         # Normal: eqs. (1) and (2).
-        z_free = z_g * self._relax_z
+        z_free = z_g * relax_z
         if z_H <= z_free:
             z_g = z_H
             f_cz = -K_n * z_g - D_n * zd_H
@@ -112,16 +127,68 @@ class GroundContact:
         else:
             z_g = z_free
             f_cz = 0.0
-        # Tangential: eqs. (3), (4) and (5).
+        f_cx, x_g, mode = self._tangential(f_cz, xd_H, x_g, h, h, relax_x)
+        return f_cx, f_cz, x_g, z_g, mode
+
+    def evaluate_midpoint(
+        self, z_H: float, xd_H: float, zd_H: float, x_g: float, z_g: float, h: float | None = None
+    ) -> tuple[float, float, float, int]:
+        """Eqs. (1)-(5) at one point for one step, from the point's state at mid-step.
+
+        The free surface is taken where it has relaxed to at mid-step, and a sticking
+        surface where the point has carried it by then; the forces so found act over the
+        whole step (the midpoint rule, second order). The normal displacement at the
+        step's end follows from the point's end height (:meth:`surface_after`).
+
+        Args:
+            z_H, xd_H, zd_H: Height and velocity of the point at mid-step [m, m/s].
+            x_g, z_g: Ground displacements at the step's start [m].
+            h: The step [s]; ``None`` for ``dt``.
+
+        Returns:
+            ``(f_cx, f_cz, x_g, mode)``: the forces [N], the tangential displacement at
+            the step's end [m] and the ContactMode value.
+        """
+        h = self.dt if h is None else h
+        p = self.params
+        K_n, D_n = p.normal_stiffness, p.normal_damping
+        half = 0.5 * h
+        f_cz = 0.0
+        if z_H <= z_g * self.relaxation(half)[0]:
+            f_cz = -K_n * z_H - D_n * zd_H
+            if f_cz < 0.0:
+                f_cz = 0.0
+        f_cx, x_g, mode = self._tangential(f_cz, xd_H, x_g, half, h, self.relaxation(h)[1])
+        return f_cx, f_cz, x_g, mode
+
+    def surface_after(self, z_g: float, z_H: float, h: float | None = None) -> float:
+        """Normal ground displacement at a step's end: the free surface relaxed over h,
+        unless the point, at height z_H, holds it lower (eq. (2))."""
+        h = self.dt if h is None else h
+        z_free = z_g * self.relaxation(h)[0]
+        return z_H if z_H <= z_free else z_free
+
+    def _tangential(
+        self, f_cz: float, xd_H: float, x_g: float, h_force: float, h: float, relax_x: float
+    ) -> tuple[float, float, int]:
+        """Eqs. (3)-(5): the friction force, the tangential displacement after h, the mode.
+
+        The surface sticks to the point while it can: carried by the point for h_force,
+        its spring and damper give f_stick (eq. (4)); if |f_stick| <= mu f_cz the point
+        sticks (eq. (3), third case) and the surface moves with it over h. Otherwise it
+        slips at the Coulomb bound and the surface relaxes by eq. (5) under that force,
+        solved exactly over h. In flight f_cz = 0 and this is the free relaxation.
+        """
+        p = self.params
+        K_t, D_t = p.tangential_stiffness, p.tangential_damping
         bound = p.friction_coefficient * f_cz
-        x_stick = x_g + self.dt * xd_H
-        f_stick = -K_t * x_stick - D_t * xd_H
+        f_stick = -K_t * (x_g + h_force * xd_H) - D_t * xd_H
         if f_cz > 0.0 and -bound <= f_stick <= bound:
-            return f_stick, f_cz, x_stick, z_g, 1
+            return f_stick, x_g + h * xd_H, ContactMode.STICK
         f_cx = bound if f_stick > 0.0 else -bound
         x_rest = -f_cx / K_t
-        x_g = x_rest + (x_g - x_rest) * self._relax_x
-        return f_cx, f_cz, x_g, z_g, (2 if f_cz > 0.0 else 0)
+        mode = ContactMode.SLIP if f_cz > 0.0 else ContactMode.FREE
+        return f_cx, x_rest + (x_g - x_rest) * relax_x, mode
 
     def point(self, z_H: float, xd_H: float, zd_H: float, x_g: float, z_g: float) -> ContactPoint:
         """:meth:`evaluate`, returned as a :class:`ContactPoint`."""

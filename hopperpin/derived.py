@@ -1,63 +1,64 @@
 """Channels computed from the stepped ones once a run is over.
 
-Positions, velocities and accelerations of the hip, ankle and centre of mass,
-the world positions of the contact points H1 and H2, the energies and the two
-ZMP estimates, for each recorded sample, from its q, v and a (see
-``hopperpin.results.CHANNELS`` for what each sample holds). Keeping them out of
-the stepping loop keeps the loop short.
+Positions, velocities and accelerations of the hip, ankle and centre of mass, the world
+positions of the contact points H1 and H2, the energies and the two ZMP estimates, for
+each recorded sample, from its q, v and a (see ``hopperpin.results.CHANNELS`` for what
+each sample holds). They are the closed forms of :class:`hopperpin.control.kinematics.Chain`
+evaluated on all samples at once; the tests check them against Pinocchio's frame
+placements, velocities and classical accelerations, centre of mass and energies. Keeping
+them out of the stepping loop keeps the loop short.
 """
 
 from __future__ import annotations
 
 import numpy as np
-import pinocchio as pin
 
+from .control.kinematics import Chain
 from .model import HopperModel
 from .params import GroundParams
 from .zmp import center_of_pressure, point_mass_zmp
-
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 def add_derived_channels(
     hopper: HopperModel, arrays: dict[str, np.ndarray], ground: GroundParams
 ) -> None:
     """Fill in the derived channels of ``arrays`` (in place) from q, v, a and the forces."""
-    model = hopper.model
-    data = hopper.create_data()
     q, v, a = arrays["q"], arrays["v"], arrays["a"]
-    n = q.shape[0]
-    hip = np.empty((n, 2))
-    hip_v = np.empty((n, 2))
-    hip_a = np.empty((n, 2))
-    com = np.empty((n, 2))
-    com_v = np.empty((n, 2))
-    points = np.empty((n, 2, 2))
-    kinetic = np.empty(n)
-    potential = np.empty(n)
-    fh, heel, toe = hopper.hip_frame, hopper.heel_frame, hopper.toe_frame
-    for k in range(n):
-        pin.forwardKinematics(model, data, q[k], v[k], a[k])
-        pin.updateFramePlacements(model, data)
-        hip[k] = data.oMf[fh].translation[[0, 2]]
-        hip_v[k] = pin.getFrameVelocity(model, data, fh, _LWA).linear[[0, 2]]
-        hip_a[k] = pin.getFrameClassicalAcceleration(model, data, fh, _LWA).linear[[0, 2]]
-        points[k, 0] = data.oMf[heel].translation[[0, 2]]
-        points[k, 1] = data.oMf[toe].translation[[0, 2]]
-        pin.centerOfMass(model, data, q[k], v[k])
-        com[k] = data.com[0][[0, 2]]
-        com_v[k] = data.vcom[0][[0, 2]]
-        kinetic[k] = pin.computeKineticEnergy(model, data, q[k], v[k])
-        potential[k] = pin.computePotentialEnergy(model, data, q[k])
+    s = Chain(hopper).evaluate(q.T, v.T, np.cos, np.sin)
+    x, z = q[:, 0], q[:, 1]
+    xd, zd = v[:, 0], v[:, 1]
+    # Hip acceleration: the ankle's, plus for the knee and hip vectors p (rotating at
+    # psidot): psiddot (p_z, -p_x) - psidot^2 (p_x, p_z).
+    _, psi1d, psi2d, _ = s.rates
+    psi1dd = a[:, 2] + a[:, 3]
+    psi2dd = psi1dd + a[:, 4]
+    (k_x, k_z), (h_x, h_z) = s.knee, s.hip_offset
+    hip_a = np.column_stack(
+        (
+            a[:, 0] + psi1dd * k_z - psi1d * psi1d * k_x + psi2dd * h_z - psi2d * psi2d * h_x,
+            a[:, 1] - psi1dd * k_x - psi1d * psi1d * k_z - psi2dd * h_x - psi2d * psi2d * h_z,
+        )
+    )
+    hip = np.column_stack((x + s.leg[0], z + s.leg[1]))
+    points = np.stack([np.column_stack((x + px, z + pz)) for px, pz in s.soles], axis=1)
+    # Energies, eqs. (14)-(15): each link's translation and rotation; V = M g z_com.
+    masses = [m for m, _ in hopper.link_centres()]
+    inertias = hopper.link_rotational_inertias()
+    kinetic = np.zeros(len(q))
+    for m, inertia, (cvx, cvz), w in zip(
+        masses, inertias, s.centre_velocities, s.rates, strict=True
+    ):
+        ux, uz = xd + cvx, zd + cvz
+        kinetic += 0.5 * m * (ux * ux + uz * uz) + 0.5 * inertia * w * w
     g = arrays["ground"]
     arrays["hip"] = hip
-    arrays["hip_velocity"] = hip_v
+    arrays["hip_velocity"] = np.column_stack(s.hip_velocity)
     arrays["hip_acceleration"] = hip_a
     arrays["ankle"] = q[:, 0:2].copy()
-    arrays["com"] = com
-    arrays["com_velocity"] = com_v
+    arrays["com"] = np.column_stack(s.com)
+    arrays["com_velocity"] = np.column_stack(s.com_velocity)
     arrays["kinetic_energy"] = kinetic
-    arrays["potential_energy"] = potential
+    arrays["potential_energy"] = hopper.total_mass * hopper.gravity * s.com[1]
     arrays["ground_energy"] = 0.5 * (
         ground.tangential_stiffness * (g[:, :, 0] ** 2).sum(axis=1)
         + ground.normal_stiffness * (g[:, :, 1] ** 2).sum(axis=1)

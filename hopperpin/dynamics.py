@@ -209,19 +209,42 @@ def flight_joint_torques(
     Returns:
         (tau1, tau2, tau3) [N m].
     """
-    M = pin.crba(hopper.model, data, q)
-    h = pin.nonLinearEffects(hopper.model, data, q, v)
-    a_j = np.asarray(joint_acceleration, dtype=float)
-    rhs = M[:3, 3:] @ a_j + h[:3]
-    # The 3 x 3 solve by Cramer's rule in floats: numpy.linalg.solve's checks
-    # cost several times the Pinocchio calls here (M_bb is positive definite).
-    (a, b, c), (d, e, f), (g, k, m) = M[:3, :3].tolist()
-    r0, r1, r2 = rhs.tolist()
+    M = pin.crba(hopper.model, data, q).tolist()
+    h = pin.nonLinearEffects(hopper.model, data, q, v).tolist()
+    return np.array(flight_torques_from_terms(M, h, [float(x) for x in joint_acceleration]))
+
+
+def flight_torques_from_terms(
+    M: list[list[float]], h: list[float], a_j: list[float]
+) -> tuple[float, float, float]:
+    """The torques of :func:`flight_joint_torques` from M and h, in plain floats.
+
+    Every product and sum is written out in a fixed order (the compiled engine's
+    ``src/dynamics_terms.hpp`` does the same), so that the two agree bit for bit:
+    numpy's matrix products may sum in another order. The 3 x 3 solve is Cramer's rule
+    (M_bb is positive definite).
+    """
+    # rhs = M_bj a_j + h_b
+    r0, r1, r2 = (M[i][3] * a_j[0] + M[i][4] * a_j[1] + M[i][5] * a_j[2] + h[i] for i in range(3))
+    (a, b, c), (d, e, f), (g, k, m) = (row[:3] for row in M[:3])
     A, B, C = e * m - f * k, f * g - d * m, d * k - e * g
     det = a * A + b * B + c * C
-    qdd = np.empty(6)
-    qdd[0] = -(r0 * A + r1 * (c * k - b * m) + r2 * (b * f - c * e)) / det
-    qdd[1] = -(r0 * B + r1 * (a * m - c * g) + r2 * (c * d - a * f)) / det
-    qdd[2] = -(r0 * C + r1 * (b * g - a * k) + r2 * (a * e - b * d)) / det
-    qdd[3:] = a_j
-    return M[3:] @ qdd + h[3:]
+    qdd = (
+        -(r0 * A + r1 * (c * k - b * m) + r2 * (b * f - c * e)) / det,
+        -(r0 * B + r1 * (a * m - c * g) + r2 * (c * d - a * f)) / det,
+        -(r0 * C + r1 * (b * g - a * k) + r2 * (a * e - b * d)) / det,
+        a_j[0],
+        a_j[1],
+        a_j[2],
+    )
+    # tau = M_jb qdd_b + M_jj a_j + h_j
+    return tuple(  # type: ignore[return-value]
+        M[i][0] * qdd[0]
+        + M[i][1] * qdd[1]
+        + M[i][2] * qdd[2]
+        + M[i][3] * qdd[3]
+        + M[i][4] * qdd[4]
+        + M[i][5] * qdd[5]
+        + h[i]
+        for i in range(3, 6)
+    )

@@ -68,22 +68,8 @@ class ResultsFormatError(HopperpinError, ValueError):
     """A results file is corrupted or of another format version."""
 
 
-class SimulationError(HopperpinError, RuntimeError):
-    """A run could not go on.
-
-    Attributes:
-        time: Simulated time [s] at which the run stopped.
-        step: Physics step index at which the run stopped.
-    """
-
-    def __init__(self, message: str, *, time: float, step: int) -> None:
-        super().__init__(message)
-        self.time = time
-        self.step = step
-
-
-class SimulationDiverged(SimulationError):
-    """The state became non-finite."""
+class EngineUnavailable(HopperpinError, ImportError):
+    """The compiled engine cannot be loaded (not built, or built for another Pinocchio)."""
 
 
 class MissingOptionalDependency(HopperpinError, ImportError):

@@ -157,6 +157,24 @@ class HopperModel:
         t = self.model.jointPlacements[self._joint("hip")].translation
         return (float(t[0]), float(t[2]))
 
+    def link_centres(self) -> tuple[tuple[float, tuple[float, float]], ...]:
+        """Mass and centre of mass (x, z in the link's own frame) of foot, shank, thigh and
+        body, in that order [kg, m]: m_0 .. m_3 and the centres of eqs. (10)-(13)."""
+        out = []
+        for joint in ("base_pitch", *ACTUATED_JOINTS):
+            inertia = self.model.inertias[self._joint(joint)]
+            lever = inertia.lever
+            out.append((float(inertia.mass), (float(lever[0]), float(lever[2]))))
+        return tuple(out)
+
+    def link_rotational_inertias(self) -> tuple[float, float, float, float]:
+        """I_yy of foot, shank, thigh and body about their centres of mass [kg m^2]
+        (the planar rotational inertias of eq. (14))."""
+        return tuple(  # type: ignore[return-value]
+            float(self.model.inertias[self._joint(j)].inertia[1, 1])
+            for j in ("base_pitch", *ACTUATED_JOINTS)
+        )
+
     @property
     def sole_depth(self) -> float:
         """Height l_0 of the ankle above the sole (= -s_i) [m]."""
@@ -242,8 +260,11 @@ def _check_structure(model: pin.Model, path: Path) -> None:
                 f"{path}: joint {name!r} must be unrotated and in the x-z plane, has origin "
                 f"xyz={placement.translation.tolist()} and a rotation"
             )
-        if name in BASE_JOINTS and np.linalg.norm(placement.translation) > 1e-12:
-            raise ModelError(f"{path}: base joint {name!r} must be at the origin of its parent")
+        if name in (*BASE_JOINTS, "ankle") and np.linalg.norm(placement.translation) > 1e-12:
+            raise ModelError(
+                f"{path}: joint {name!r} must be at the origin of its parent "
+                "(the ankle is the foot frame's origin, eq. (6))"
+            )
 
 
 def load_model(urdf_path: str | Path | None = None) -> HopperModel:

@@ -237,7 +237,7 @@ class FlightPlan:
         _validate(self)
 
 
-INTEGRATORS: tuple[str, ...] = ("semi_implicit_euler", "linearly_implicit_euler")
+INTEGRATORS: tuple[str, ...] = ("semi_implicit_euler", "linearly_implicit_euler", "midpoint")
 
 
 @dataclass(frozen=True)
@@ -252,7 +252,7 @@ class SimParams:
     """Simulated time [s]."""
     log_every: int = _param(10, "", "1", minimum=1, integer=True)
     """Record one sample every this many physics steps (1 records every step)."""
-    integrator: str = "semi_implicit_euler"
+    integrator: str = "midpoint"
     """Time-stepping scheme, one of ``INTEGRATORS``."""
     fall_hip_height: float = _param(0.25, "", "m")
     """The run ends with status ``fell`` if the hip drops below this height [m]."""

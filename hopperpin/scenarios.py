@@ -113,12 +113,7 @@ class RunConfig:
             ground=self.ground,
             sim=self.sim,
             progress=progress,
-            meta={
-                "scenario": self.name,
-                "config": self.to_dict(),
-                "total_mass": hopper.total_mass,
-                "support": hopper.contact_points_in_foot()[:, 0].tolist(),
-            },
+            meta={"scenario": self.name, "config": self.to_dict()},
         )
 
     def with_changes(self, **changes: Any) -> RunConfig:

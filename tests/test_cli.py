@@ -10,7 +10,6 @@ import pytest
 
 from hopperpin import cli
 from hopperpin.results import SimResult
-from hopperpin.sim import Simulator
 
 FIGURE_STEMS = (
     "fig06_trajectories",
@@ -182,27 +181,39 @@ def test_fall_exits_1_and_keeps_results(tmp_path: Path, capsys: pytest.CaptureFi
 
 
 def test_interrupt_during_run_saves_results_so_far(
-    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    step = Simulator.step
-    calls = {"n": 0}
+    """A real Ctrl-C (SIGINT to this process) half a second into a long run: the engine's
+    threads stop at the next step, and what was computed is saved."""
+    import os
+    import signal
+    import threading
 
-    def step_then_interrupt(self: Simulator) -> None:
-        calls["n"] += 1
-        if calls["n"] > 1000:
-            raise KeyboardInterrupt
-        step(self)
-
-    monkeypatch.setattr(Simulator, "step", step_then_interrupt)
+    timer = threading.Timer(0.5, os.kill, args=(os.getpid(), signal.SIGINT))
     out = tmp_path / "o"
-    code = cli.main(
-        ["simulate", "--scenario", "drop", "--duration", "0.5", "--out", str(out), "--no-animation"]
-    )
+    timer.start()
+    try:
+        code = cli.main(
+            [
+                "simulate",
+                "--scenario",
+                "drop",
+                "--duration",
+                "2000",
+                "--out",
+                str(out),
+                "--no-animation",
+                "--log-every",
+                "1000",
+            ]
+        )
+    finally:
+        timer.cancel()
     assert code == cli.EXIT_INTERRUPTED
     assert "interrupted" in capsys.readouterr().err
     result = SimResult.load(out / "results.npz")
     assert result.status == "interrupted"
-    assert result.t[-1] == pytest.approx(0.1)
+    assert 0.0 < result.t[-1] < 2000.0
     assert (out / "fig06_trajectories.png").is_file()
     _no_temp_files(out)
 

@@ -158,8 +158,11 @@ def test_spring_force_is_the_preloaded_eq_26(paper_run):
     result, _ = paper_run
     ctl = result.meta["config"]["controller"]
     # Sample k logs the force held over the step that ends at t_k, set from the state at
-    # t_(k-1) (every step is logged here).
-    k = np.flatnonzero(result.phase != 0)
+    # t_(k-1) (every step is logged here), except where the phase changed inside the step:
+    # there the controller acted again at the event, from the state then (not logged).
+    phase = result.phase
+    k = np.flatnonzero((phase != 0) & (np.r_[0, phase[:-1]] == phase))
+    assert k.size > 0.9 * np.count_nonzero(phase != 0)
     leg = result.hip[k - 1] - result.ankle[k - 1]
     L = np.hypot(leg[:, 0], leg[:, 1])
     K = result.spring_stiffness[k]

@@ -14,6 +14,7 @@ import pinocchio as pin
 import pytest
 
 from hopperpin import dynamics
+from hopperpin.contact import GroundContact
 from hopperpin.control.kinematics import LegSensor
 from hopperpin.control.passive import JointHold
 from hopperpin.params import GroundParams, SimParams
@@ -51,12 +52,21 @@ def test_leg_sensor_matches_pinocchio(hopper, data):
         )
 
 
-def test_simulator_step_uses_pinocchio_contact_kinematics(hopper, data):
-    """One step's contact forces and generalized force equal the ground law and
-    Q = sum J_i^T f_i evaluated from Pinocchio's frame Jacobians."""
+@pytest.mark.parametrize("engine", ["compiled", "reference"])
+def test_simulator_step_uses_pinocchio_contact_kinematics(hopper, data, engine):
+    """One semi-implicit step's contact forces equal the ground law evaluated at the points'
+    heights and velocities J_i v from Pinocchio's frame Jacobians, and its acceleration is
+    the ABA with Q = sum J_i^T f_i from those Jacobians."""
     ground = GroundParams()
+    contact = GroundContact(ground, 1e-4)
+    sim = Simulator(
+        hopper,
+        JointHold(kp=0.0, kd=0.0),
+        ground,
+        SimParams(dt=1e-4, integrator="semi_implicit_euler"),
+        engine=engine,
+    )
     for q, v in _random_states(60, seed=11):
-        sim = Simulator(hopper, JointHold(kp=0.0, kd=0.0), ground, SimParams(dt=1e-4))
         sim.reset(q, v)
         sim.step()
         J = dynamics.contact_jacobians(hopper, data, q)
@@ -64,12 +74,13 @@ def test_simulator_step_uses_pinocchio_contact_kinematics(hopper, data):
         expected_forces = []
         for i in range(2):
             vel = J[i] @ v
-            f_x, f_z, *_ = sim.contact.evaluate(heights[i], vel[0], vel[1], 0.0, 0.0)
+            f_x, f_z, *_ = contact.evaluate(heights[i], vel[0], vel[1], 0.0, 0.0)
             expected_forces.append((f_x, f_z))
         forces = np.reshape(sim.forces, (2, 2))
         np.testing.assert_allclose(forces, expected_forces, rtol=1e-12, atol=1e-9)
         Q = dynamics.generalized_contact_force(hopper, data, q, forces)
-        np.testing.assert_allclose(sim._Q[:3], Q[:3], rtol=1e-12, atol=1e-9)
+        a = pin.aba(hopper.model, data, q, v, Q)
+        np.testing.assert_allclose(sim.a, a, rtol=1e-10, atol=1e-8)
 
 
 def test_pinocchio_returns_owned_arrays(hopper, data):

@@ -44,7 +44,10 @@ def test_explicit_diverges_where_implicit_settles_to_the_static_state(hopper, dt
 
 def test_logged_forces_are_unilateral_inside_the_cone_and_drive_the_momentum(hopper):
     """Newton for the whole robot at every step, with the logged forces:
-    A(q_k) (v_k+1 - v_k) + dt (Adot v)(q_k, v_k) = dt (sum f + m g), to rounding."""
+    A(q_k) (v_k+1 - v_k) + dt (Adot v)(q_k, v_k) = dt (sum f + m g), to rounding; at the
+    steps where the controller switched phase inside the step (the step is then taken in
+    two parts, the second with the new torques) in that sense for each part, which the
+    log does not show: those are left out (3 steps a hop)."""
     dt = 5e-4
     sim = SimParams(dt=dt, integrator=IMPLICIT, duration=3.0, log_every=1)
     run = get_scenario("paper").with_changes(sim=sim).run(hopper)
@@ -55,7 +58,9 @@ def test_logged_forces_are_unilateral_inside_the_cone_and_drive_the_momentum(hop
     assert np.all(np.abs(f[..., 0]) <= mu * f[..., 1] * (1 + 1e-12))
     model, data = hopper.model, hopper.create_data()
     worst = 0.0
-    for k in range(len(run) - 1):
+    whole = np.flatnonzero(run.phase[1:] == run.phase[:-1])
+    assert whole.size > 0.99 * (len(run) - 1)
+    for k in whole:
         q, v, v1 = run.q[k], run.v[k], run.v[k + 1]
         M = pin.crba(model, data, q)
         h = pin.nonLinearEffects(model, data, q, v)  # includes gravity, G_z = m g

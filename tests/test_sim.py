@@ -29,7 +29,7 @@ from hopperpin import HopperModel
 from hopperpin.control.passive import JointHold, ZeroTorque
 from hopperpin.params import GroundParams, SimParams
 from hopperpin.results import SimResult
-from hopperpin.sim import BLOWUP_SPEED, Simulator, simulate
+from hopperpin.sim import Simulator, simulate
 
 GROUND = GroundParams()
 ANGLES = (math.pi / 6, -math.pi / 3, math.pi / 6)
@@ -40,34 +40,55 @@ PASSIVE_GAINS = {"kp": 1000.0, "kd": 10.0}
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
-def bounce(hopper: HopperModel, dt: float, log_every: int = 1, duration: float = 0.5) -> SimResult:
+#: The integrators; the step's own tests (order, exact step identities) name theirs.
+EULER, MIDPOINT = "semi_implicit_euler", "midpoint"
+
+
+def bounce(
+    hopper: HopperModel,
+    dt: float,
+    log_every: int = 1,
+    duration: float = 0.5,
+    integrator: str = EULER,
+) -> SimResult:
     return simulate(
         hopper,
         JointHold(**BOUNCE_GAINS),
         Q_BOUNCE,
-        sim=SimParams(dt=dt, duration=duration, log_every=log_every),
+        sim=SimParams(dt=dt, duration=duration, log_every=log_every, integrator=integrator),
     )
 
 
-def passive(hopper: HopperModel, dt: float, duration: float, log_every: int = 1) -> SimResult:
+def passive(
+    hopper: HopperModel, dt: float, duration: float, log_every: int = 1, integrator: str = EULER
+) -> SimResult:
     return simulate(
         hopper,
         JointHold(**PASSIVE_GAINS),
         Q_PASSIVE,
-        sim=SimParams(dt=dt, duration=duration, log_every=log_every),
+        sim=SimParams(dt=dt, duration=duration, log_every=log_every, integrator=integrator),
     )
 
 
 @pytest.fixture(scope="module")
 def bounce_runs(hopper: HopperModel) -> dict[float, SimResult]:
-    """The drop-and-bounce at dt = 1e-4 and 5e-5, every step logged."""
+    """The drop-and-bounce at dt = 1e-4 and 5e-5, every step logged (semi-implicit Euler)."""
     return {dt: bounce(hopper, dt) for dt in (1.0e-4, 5.0e-5)}
 
 
 @pytest.fixture(scope="module")
 def passive_runs(hopper: HopperModel) -> dict[float, SimResult]:
-    """The passive drop, 3 s, at dt = 1e-4 and 5e-5, every step logged."""
+    """The passive drop, 3 s, at dt = 1e-4 and 5e-5, every step logged (semi-implicit Euler)."""
     return {dt: passive(hopper, dt, 3.0) for dt in (1.0e-4, 5.0e-5)}
+
+
+@pytest.fixture(scope="module")
+def midpoint_runs(hopper: HopperModel) -> dict[str, dict[float, SimResult]]:
+    """The same two runs with the midpoint scheme."""
+    return {
+        "bounce": {dt: bounce(hopper, dt, integrator=MIDPOINT) for dt in (1.0e-4, 5.0e-5)},
+        "passive": {dt: passive(hopper, dt, 3.0, integrator=MIDPOINT) for dt in (1.0e-4, 5.0e-5)},
+    }
 
 
 # ---------------------------------------------------------------- static stance
@@ -157,9 +178,9 @@ def test_hip_trajectory_converges_at_first_order(hopper: HopperModel) -> None:
     dt = 4e-4 is past the stability limit of the stance (the linearised stance
     with K_d = 4 has a real eigenvalue near -7000 /s, the foot pitching against
     the ankle damper and the ground dampers: stable for dt < 2.6e-4, see
-    docs/convergence.md): the foot chatters on the ground, hundreds of
-    touchdowns instead of 5, and the run is not in the asymptotic range. The
-    other three are. The expected raw order is about 1.1: the reference's own
+    docs/convergence.md): the foot chatters on the ground and the contact law
+    pumps energy into the robot, which stops the run as diverged. The other three
+    are in the asymptotic range. The expected raw order is about 1.1: the reference's own
     O(dt) error, of the same sign, makes the errors against it C (dt - 1.25e-5),
     a ratio 2.14 between 2e-4 and 1e-4 and 2.33 between 1e-4 and 5e-5 (orders
     1.10 and 1.22); the touchdown instant, quantised to the step, adds a
@@ -168,17 +189,18 @@ def test_hip_trajectory_converges_at_first_order(hopper: HopperModel) -> None:
     """
     ref = bounce(hopper, DT_REF, log_every=round(SAMPLE / DT_REF))
     assert ref.status == "completed"
+    unstable = bounce(hopper, CONVERGENCE_DTS[0], log_every=round(SAMPLE / CONVERGENCE_DTS[0]))
+    assert unstable.status == "diverged" and "created energy" in unstable.message
     errors, n_events = [], []
-    for dt in CONVERGENCE_DTS:
+    for dt in CONVERGENCE_DTS[1:]:
         run = bounce(hopper, dt, log_every=round(SAMPLE / dt))
         assert run.status == "completed"
         assert len(run) == len(ref)
         np.testing.assert_allclose(run.t, ref.t, rtol=0, atol=1e-12)
         errors.append(np.linalg.norm(run.hip - ref.hip, axis=1).max())
         n_events.append(len(run.events))
-    assert n_events[0] > 20 * len(ref.events)  # 4e-4: chatter
-    assert n_events[1:] == [len(ref.events)] * 3
-    dts, errs = np.array(CONVERGENCE_DTS[1:]), np.array(errors[1:])
+    assert n_events == [len(ref.events)] * 3
+    dts, errs = np.array(CONVERGENCE_DTS[1:]), np.array(errors)
     orders = np.log(errs[:-1] / errs[1:]) / np.log(dts[:-1] / dts[1:])
     assert np.all((orders >= 0.85) & (orders <= 1.4)), orders
     slope = np.polyfit(np.log(dts), np.log(errs), 1)[0]
@@ -217,6 +239,21 @@ def test_robot_energy_ledger_closes(
     res = {dt: np.abs(_robot_ledger(r)).max() / _flow(r) for dt, r in runs.items()}
     assert res[1.0e-4] <= 1.0e-3
     assert 1.6 <= res[1.0e-4] / res[5.0e-5] <= 2.5
+
+
+@pytest.mark.parametrize("scenario", ["bounce", "passive"])
+def test_robot_energy_ledger_closes_at_second_order_with_the_midpoint_scheme(
+    scenario: str, midpoint_runs: dict[str, dict[float, SimResult]]
+) -> None:
+    """The same ledger with the midpoint scheme: the forces act at mid-step, where the work
+    is taken (the trapezoid of the step's two velocities, at the mid-step levers), so what
+    is left is O(dt^2): a ratio of about 4 when dt halves (observed 4.1 and 4.2), and a
+    residual a fiftieth of semi-implicit Euler's or less (observed 8e-6 and 3e-6 of the
+    flow)."""
+    runs = midpoint_runs[scenario]
+    res = {dt: np.abs(_robot_ledger(r)).max() / _flow(r) for dt, r in runs.items()}
+    assert res[1.0e-4] <= 5.0e-5
+    assert 3.2 <= res[1.0e-4] / res[5.0e-5] <= 5.0
 
 
 def _law_point_velocities(hopper: HopperModel, run: SimResult) -> np.ndarray:
@@ -322,6 +359,44 @@ def test_linear_momentum_changes_by_contact_impulse_and_gravity(
     assert np.abs(impulse[-1, 1]) > 10.0  # the check saw real impulses (54 N s)
 
 
+def test_midpoint_step_obeys_newton_at_mid_step(
+    hopper: HopperModel, midpoint_runs: dict[str, dict[float, SimResult]]
+) -> None:
+    """The midpoint scheme's exact step identity, and its cumulative balance.
+
+    Each step evaluates the dynamics at the mid-step configuration q_k + dt/2 v_k and the
+    extrapolated velocity v_k + dt/2 a (a: the previous step's acceleration, the logged
+    a[k]); there Newton for the whole robot, A(q) (v_k+1 - v_k) + dt Adot(q, v) v =
+    dt (sum f + m g), must hold to rounding, with the logged force of the step. Summed,
+    the momentum from the logged (q, v) follows the impulses to O(dt^2): the error is
+    4 times smaller when dt halves (observed 4.1), and 1.5e-4 N s at dt = 1e-4 against
+    impulses of 54 N s (semi-implicit Euler: 3.3e-3)."""
+    run = midpoint_runs["bounce"][1.0e-4]
+    dt = run.meta["dt"]
+    m, g = hopper.total_mass, hopper.gravity
+    model, data = hopper.model, hopper.create_data()
+    gravity = np.array([0.0, -m * g])
+    zero = np.zeros(6)
+    for k in range(len(run) - 1):
+        q_mid = run.q[k] + 0.5 * dt * run.v[k]
+        v_mid = run.v[k] + 0.5 * dt * run.a[k]
+        drift = pin.computeCentroidalMomentumTimeVariation(model, data, q_mid, v_mid, zero)
+        A = pin.computeCentroidalMap(model, data, q_mid)[[0, 2]]
+        lhs = A @ (run.v[k + 1] - run.v[k]) + dt * drift.linear[[0, 2]]
+        rhs = dt * (run.contact_force[k + 1].sum(axis=0) + gravity)
+        np.testing.assert_allclose(lhs, rhs, rtol=0, atol=1e-12)
+
+    def balance_error(r: SimResult) -> float:
+        p = m * r.com_velocity
+        impulse = r.contact_impulse.sum(axis=1)
+        assert np.abs(impulse[-1, 1]) > 10.0
+        return float(np.abs(p - p[0] - impulse - np.outer(r.t, gravity)).max())
+
+    errors = [balance_error(midpoint_runs["bounce"][h]) for h in (1.0e-4, 5.0e-5)]
+    assert errors[0] <= 3e-4
+    assert 3.2 <= errors[0] / errors[1] <= 5.0
+
+
 def test_contact_impulse_does_not_depend_on_logging(
     hopper: HopperModel, bounce_runs: dict[float, SimResult]
 ) -> None:
@@ -393,7 +468,7 @@ def test_free_flight_matches_dop853(hopper: HopperModel) -> None:
             ZeroTorque(),
             q0,
             v0,
-            sim=SimParams(dt=h, duration=duration, log_every=round(1e-3 / h)),
+            sim=SimParams(dt=h, duration=duration, log_every=round(1e-3 / h), integrator=EULER),
         )
         for h in (dt, dt / 2)
     ]
@@ -411,6 +486,50 @@ def test_free_flight_matches_dop853(hopper: HopperModel) -> None:
     assert q_err.max() > 1e-5  # the raw error is first-order sized, not zero
     np.testing.assert_allclose(2 * runs[1].q - runs[0].q, q_ref, rtol=0, atol=1e-6)
     np.testing.assert_allclose(2 * runs[1].v - runs[0].v, v_ref, rtol=0, atol=5e-6)
+
+
+def test_free_flight_midpoint_is_second_order(hopper: HopperModel) -> None:
+    """The same flight with the midpoint scheme against DOP853: second order.
+
+    The error falls by 4 when dt halves (ratio 3.5 to 4.5; observed 4.0 in q and v), is
+    far below semi-implicit Euler's (observed 1.8e-7 m, rad against 1e-4), and
+    Richardson's (4 x(dt/2) - x(dt)) / 3 removes it to within 1e-9 (observed 4e-11 m, rad
+    and 4e-10 rad/s): the scheme integrates the same equations, to second order.
+    """
+    model, data = hopper.model, hopper.create_data()
+    q0 = np.array([0.0, 2.0, 0.2, 0.5, -0.9, 0.4])
+    v0 = np.array([0.5, 1.0, 1.0, -3.0, 4.0, -2.0])
+    duration, dt = 0.3, 1.0e-4
+
+    def rhs(_t: float, x: np.ndarray) -> np.ndarray:
+        return np.concatenate([x[6:], pin.aba(model, data, x[:6], x[6:], np.zeros(6))])
+
+    ref = solve_ivp(
+        rhs,
+        (0.0, duration),
+        np.concatenate([q0, v0]),
+        method="DOP853",
+        rtol=1e-12,
+        atol=1e-12,
+        dense_output=True,
+    )
+    runs = [
+        simulate(
+            hopper,
+            ZeroTorque(),
+            q0,
+            v0,
+            sim=SimParams(dt=h, duration=duration, log_every=round(1e-3 / h), integrator=MIDPOINT),
+        )
+        for h in (dt, dt / 2)
+    ]
+    x = ref.sol(runs[0].t).T
+    errors = [(np.abs(r.q - x[:, :6]).max(), np.abs(r.v - x[:, 6:]).max()) for r in runs]
+    assert errors[0][0] < 1e-6
+    for e0, e1 in zip(errors[0], errors[1], strict=True):
+        assert 3.5 <= e0 / e1 <= 4.5
+    np.testing.assert_allclose((4 * runs[1].q - runs[0].q) / 3, x[:, :6], rtol=0, atol=1e-9)
+    np.testing.assert_allclose((4 * runs[1].v - runs[0].v) / 3, x[:, 6:], rtol=0, atol=1e-8)
 
 
 # ---------------------------------------------------------------- events
@@ -476,8 +595,9 @@ def _all_recorded_finite(run: SimResult) -> bool:
 
 @pytest.mark.parametrize("log_every", [1, 7, 10])
 def test_nan_torque_stops_the_run_as_diverged(hopper: HopperModel, log_every: int) -> None:
-    """The controller returns NaN at t = 0.0503 s (step 503): caught on that step, whatever
-    the logging; the samples up to it are kept, none non-finite."""
+    """The controller returns NaN at t = 0.0503 s (step 503): that step is not taken,
+    whatever the logging; the samples up to it are kept, and the last finite state, at
+    step 503, is the final sample; nothing recorded is non-finite."""
     run = simulate(
         hopper,
         NaNAfter(0.0503, **PASSIVE_GAINS),
@@ -486,11 +606,12 @@ def test_nan_torque_stops_the_run_as_diverged(hopper: HopperModel, log_every: in
     )
     assert run.status == "diverged"
     assert not run.success
-    assert "t = 0.050400 s (step 504)" in run.message
+    assert "the step from t = 0.050300 s (step 503)" in run.message
     assert "controller" in run.message and "nan" in run.message
-    assert run.meta["steps"] == 504
-    assert len(run) == 503 // log_every + 1  # every sample up to step 503
-    assert run.t[-1] == pytest.approx((503 // log_every) * log_every * 1.0e-4, abs=1e-15)
+    assert run.meta["steps"] == 503
+    # Every sample up to step 503, and step 503 itself if it was not one of them.
+    assert len(run) == 503 // log_every + 1 + (503 % log_every != 0)
+    assert run.t[-1] == pytest.approx(0.0503, abs=1e-15)
     assert _all_recorded_finite(run)
 
 
@@ -498,9 +619,9 @@ def test_nan_torque_stops_the_run_as_diverged(hopper: HopperModel, log_every: in
 def test_absurd_ground_with_large_step_diverges(hopper: HopperModel, log_every: int) -> None:
     """K_n = 1e9 N/m at dt = 1e-3 s (K_n dt^2/m ~ 1e2, far past stability): 'diverged'.
 
-    Logged every step, the blow-up is caught as soon as |v| passes
-    BLOWUP_SPEED; logged every 1000 steps, the state runs on to inf/NaN between
-    two samples and the every-step check stops it there.
+    Checked after every step, whatever the logging: the contact law's net work on the
+    robot passes the energy the ground holds (it creates energy), or |v| passes
+    BLOWUP_SPEED, before anything becomes non-finite; the final (finite) state is kept.
     """
     run = simulate(
         hopper,
@@ -511,12 +632,9 @@ def test_absurd_ground_with_large_step_diverges(hopper: HopperModel, log_every: 
     )
     assert run.status == "diverged"
     assert "step" in run.message and "t = " in run.message
-    if log_every == 1:
-        assert "blew up" in run.message
-        assert np.abs(run.v).max() <= BLOWUP_SPEED
-    else:
-        assert "non-finite" in run.message
-    assert len(run) >= 1 and _all_recorded_finite(run)
+    assert "created energy" in run.message or "blew up" in run.message
+    assert run.meta["steps"] < 50
+    assert len(run) >= 2 and _all_recorded_finite(run)
 
 
 def test_a_limp_robot_falls(hopper: HopperModel) -> None:
@@ -542,7 +660,7 @@ def test_keyboard_interrupt_keeps_the_results(hopper: HopperModel) -> None:
 
     run = simulate(hopper, Interrupting(), Q_PASSIVE, sim=SimParams(duration=1.0, log_every=10))
     assert run.status == "interrupted"
-    assert "interrupted at t = " in run.message
+    assert "stopped by the user at t = " in run.message
     assert 0.015 < run.t[-1] <= 0.02 + 1e-12
 
 

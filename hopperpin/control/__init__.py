@@ -6,11 +6,12 @@ from ..params import FlightPlan
 from .base import Controller, Phase
 from .hopping import HoppingController
 from .kinematics import LegSensor, leg_inverse_kinematics
-from .passive import JointHold, ZeroTorque
+from .passive import HeldTorque, JointHold, ZeroTorque
 
 __all__ = [
     "Controller",
     "FlightPlan",
+    "HeldTorque",
     "HoppingController",
     "JointHold",
     "LegSensor",

@@ -38,6 +38,11 @@ from .kinematics import LegSensor, leg_inverse_kinematics
 _REFERENCE_STEP = 1e-3
 
 
+def _length(x: float, z: float) -> float:
+    """|(x, z)|, as sqrt(x^2 + z^2) (not math.hypot, whose rounding differs from C's)."""
+    return math.sqrt(x * x + z * z)
+
+
 def _min_jerk(s: float) -> tuple[float, float]:
     """Minimum-jerk blend 10 s^3 - 15 s^4 + 6 s^5 and its derivative, s clipped to [0, 1]."""
     if s <= 0.0:
@@ -116,7 +121,7 @@ class HoppingController:
         self._stance_impulse = 0.0
         if self.hops == 0:
             z_hip = q[1] + self.sensor.leg[1]
-            v_td = float(self.sensor.data.vcom[0][2])
+            v_td = self.sensor.com_velocity[1]
             v_lo = math.sqrt(2.0 * self.g * max(0.0, p.apex_height - z_hip))
             self._impulse_target = (
                 self.hopper.total_mass * (v_lo - v_td) + self._weight * p.stance_duration_guess
@@ -138,13 +143,12 @@ class HoppingController:
         s.update(q, v)
         self._flight_start = t
         self._angle0 = math.atan2(s.leg[0], s.leg[1])
-        self._length0 = math.hypot(s.leg[0], s.leg[1])
+        self._length0 = _length(s.leg[0], s.leg[1])
         # The centre of mass is ballistic in flight; the hip is predicted as the
         # centre of mass plus its offset at lift-off (the leg's swing moves the
         # hip against the centre of mass by about a centimetre).
-        com, vcom = s.data.com[0], s.data.vcom[0]
-        self._com0 = (float(com[0]), float(com[2]))
-        self._com_velocity0 = (float(vcom[0]), float(vcom[2]))
+        self._com0 = s.com
+        self._com_velocity0 = s.com_velocity
         self._hip_offset = (q[0] + s.leg[0] - self._com0[0], q[1] + s.leg[1] - self._com0[1])
         # Predicted time until the hip is back at its touchdown height, that of a
         # leg of length L0 at the foot-placement offset.
@@ -215,7 +219,10 @@ class HoppingController:
         angle = self._angle0 + (angle_td - self._angle0) * b
         # From the lift-off length to L0, dipping by `retraction` mid-swing (sin^2:
         # no step in the rate at either end).
-        dip = plan.retraction * math.sin(math.pi * s) ** 2 if 0.0 < s < 1.0 else 0.0
+        dip = 0.0
+        if 0.0 < s < 1.0:
+            bump = math.sin(math.pi * s)
+            dip = plan.retraction * (bump * bump)
         length = self._length0 + (L0 - self._length0) * b - dip
         dx, dz = length * math.sin(angle), length * math.cos(angle)
         if plan.landing_match > 0.0 and plan.landing_time > 0.0:
@@ -294,7 +301,7 @@ class HoppingController:
         p, s = self.params, self.sensor
         if not p.height_control:
             return p.decompression_stiffness
-        delta = p.leg_rest_length - math.hypot(s.leg[0], s.leg[1])
+        delta = p.leg_rest_length - _length(s.leg[0], s.leg[1])
         if delta <= 1e-6:
             return p.decompression_stiffness
         z_hip = q[1] + s.leg[1]
@@ -330,7 +337,7 @@ class HoppingController:
             if self.phase is Phase.COMPRESSION
             else self._decompression_stiffness
         )
-        L = math.hypot(s.leg[0], s.leg[1])
+        L = _length(s.leg[0], s.leg[1])
         # eq. (25): unit vector along the spring; eq. (26) with the preload F_p:
         # the spring pushes and never pulls.
         e_x, e_z = s.leg[0] / L, s.leg[1] / L
@@ -395,22 +402,46 @@ class HoppingController:
         self.spring_force[1] = f_z
         self.spring_stiffness = K_s
 
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        """Joint torques (ankle, knee, hip) [N m] at time t for state (q, v)."""
+    def event_value(self, q: np.ndarray, v: np.ndarray) -> float:
+        """The switching function of the phase's end at state (q, v): positive while the
+        phase holds, <= 0 once the next transition is due.
+
+        * flight (once re-armed): the lowest sole's height above ``touchdown_height``
+          (the foot switch); +inf before re-arming;
+        * compression: -zdot of the point mass (the hip), which turns at the bottom;
+        * decompression: min(L_0 - L, touchdown_height - lowest sole): the leg back at
+          its rest length, or the foot off the ground.
+
+        :meth:`compute` switches exactly when this is <= 0, so that a simulator that
+        locates its zero inside a step and calls :meth:`compute` there switches there.
+        """
+        self.sensor.update(q, v)
+        return self._event_value()
+
+    def _event_value(self) -> float:
         p, s = self.params, self.sensor
-        s.update(q, v)
         lowest = min(s.sole_heights)
         if self.phase is Phase.FLIGHT:
-            if not self._armed and lowest > self.plan.rearm_height:
+            return lowest - p.touchdown_height if self._armed else math.inf
+        if self.phase is Phase.COMPRESSION:
+            return -s.hip_velocity[1]
+        return min(p.leg_rest_length - _length(s.leg[0], s.leg[1]), p.touchdown_height - lowest)
+
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Joint torques (ankle, knee, hip) [N m] at time t for state (q, v)."""
+        s = self.sensor
+        s.update(q, v)
+        if self.phase is Phase.FLIGHT:
+            if not self._armed and min(s.sole_heights) > self.plan.rearm_height:
                 self._armed = True
-            if self._armed and lowest <= p.touchdown_height:
+            if self._event_value() <= 0.0:
                 self.phase = Phase.COMPRESSION
                 self._on_touchdown(t, q)
         elif self.phase is Phase.COMPRESSION:
-            if s.hip_velocity[1] >= 0.0:
+            if self._event_value() <= 0.0:
                 self.phase = Phase.DECOMPRESSION
                 self._decompression_stiffness = self._thrust_stiffness(q)
-        elif math.hypot(s.leg[0], s.leg[1]) >= p.leg_rest_length or (lowest > p.touchdown_height):
+        elif self._event_value() <= 0.0:
             self.phase = Phase.FLIGHT
             self.stance_duration = t - self.touchdown_time
             self._armed = False

@@ -1,0 +1,267 @@
+"""The compiled engine, from Python: N >= 1 hoppers stepped in C++ on Pinocchio.
+
+:class:`CompiledBatch` holds N hoppers (each with its own controller and ground) and runs
+them to their end on threads that release the GIL: each thread takes the next hopper not
+yet run, so a hopper that stops early costs nothing further. It is what
+:class:`hopperpin.sim.Simulator` (N = 1) and :class:`hopperpin.batch.BatchSimulator` run
+on by default.
+
+The engine (``src/``) is the same law as the readable reference
+(:mod:`hopperpin.reference`, :mod:`hopperpin.integrators`, :mod:`hopperpin.contact`,
+:mod:`hopperpin.control`): the same floating-point operations in the same order, and the
+tests check that the two agree bit for bit. The shipped controllers run inside it; any
+other :class:`~hopperpin.control.base.Controller` is called back, in Python, at the
+control period.
+
+The extension is built against one exact version of Pinocchio (its C++ ABI); if it cannot
+be loaded, :func:`load_engine` says so in one line (:class:`EngineUnavailable`). Nothing
+falls back to the reference silently: ask for ``engine="reference"`` to use it, and the
+results' record says which engine ran.
+"""
+
+from __future__ import annotations
+
+import os
+from collections.abc import Callable
+from dataclasses import asdict
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from .control.base import Controller, checked_torques, telemetry
+from .control.hopping import HoppingController
+from .control.passive import HeldTorque, JointHold, ZeroTorque
+from .exceptions import EngineUnavailable, ParameterError
+from .model import HopperModel
+from .params import INTEGRATORS, GroundParams, SimParams
+from .recording import (
+    BLOWUP_SPEED,
+    ENERGY_SLACK,
+    EVENT_ITERATIONS,
+    EVENT_TOLERANCE,
+    STATUS_NAMES,
+    Cause,
+    Stop,
+)
+
+_ENGINE: list[ModuleType] = []
+
+
+def load_engine() -> ModuleType:
+    """The compiled extension ``hopperpin._engine``, imported once.
+
+    Raises:
+        EngineUnavailable: It is not built, does not load, or was built against another
+            version of Pinocchio than the one installed.
+    """
+    if _ENGINE:
+        return _ENGINE[0]
+    import pinocchio  # loads libpinocchio_default, which the extension links
+
+    try:
+        from . import _engine  # type: ignore[attr-defined]
+    except ImportError as exc:
+        raise EngineUnavailable(
+            f"the compiled engine cannot be loaded ({exc}); reinstall hopperpin "
+            "(pip install -e . in a clone) or pass engine='reference' for the slow "
+            "readable engine"
+        ) from exc
+    built, found = _engine.PINOCCHIO_VERSION, pinocchio.__version__
+    if built != found:
+        raise EngineUnavailable(
+            f"the compiled engine was built against Pinocchio {built} but Pinocchio {found} "
+            f"is installed; install pin=={built} or rebuild hopperpin"
+        )
+    _ENGINE.append(_engine)
+    return _engine
+
+
+def robot_description(hopper: HopperModel) -> dict[str, Any]:
+    """Every number of the model the engine needs, read from the Pinocchio model."""
+    model = hopper.model
+    kinds = {"JointModelPX": 0, "JointModelPZ": 1, "JointModelRY": 2}
+    types, placements, inertias = [], [], []
+    for j in range(1, model.njoints):
+        types.append(kinds[model.joints[j].shortname()])
+        placements.append(model.jointPlacements[j].translation.tolist())
+        inertia = model.inertias[j]
+        S = inertia.inertia
+        # Pinocchio's Symmetric3 storage order: xx, xy, yy, xz, yz, zz.
+        rotational = [S[0, 0], S[0, 1], S[1, 1], S[0, 2], S[1, 2], S[2, 2]]
+        inertias.append([float(inertia.mass), *inertia.lever.tolist(), *rotational])
+    return {
+        "joint_types": types,
+        "joint_placements": placements,
+        "inertias": [list(map(float, row)) for row in inertias],
+        "gravity": hopper.gravity,
+        "total_mass": hopper.total_mass,
+        "foot_mass": hopper.link_masses["foot"],
+        "contact_points": hopper.contact_points_in_foot().tolist(),
+        "knee_offset": list(hopper.knee_offset),
+        "hip_offset": list(hopper.hip_offset),
+        "shank_length": hopper.shank_length,
+        "thigh_length": hopper.thigh_length,
+        "sole_depth": hopper.sole_depth,
+        "links": [[m, a, c] for m, (a, c) in hopper.link_centres()],
+    }
+
+
+def _settings(sim: SimParams) -> dict[str, float]:
+    return {
+        "dt": sim.dt,
+        "control_decimation": float(sim.control_decimation),
+        "n_steps": float(sim.n_steps),
+        "log_every": float(sim.log_every),
+        "integrator": float(INTEGRATORS.index(sim.integrator)),
+        "fall_hip_height": sim.fall_hip_height,
+        "fall_body_tilt": sim.fall_body_tilt,
+        "blowup_speed": BLOWUP_SPEED,
+        "energy_slack": ENERGY_SLACK,
+        "event_tolerance": EVENT_TOLERANCE,
+        "event_iterations": float(EVENT_ITERATIONS),
+    }
+
+
+def is_native(controller: Controller) -> bool:
+    """True if the engine runs this controller itself (a shipped class, not a subclass)."""
+    return type(controller) in (HoppingController, JointHold, ZeroTorque, HeldTorque)
+
+
+def default_num_threads(n: int) -> int:
+    """Threads for n hoppers: one per hopper, at most the machine's cores."""
+    return max(1, min(os.cpu_count() or 1, n))
+
+
+class CompiledBatch:
+    """N hoppers in the compiled engine, sharing a model and the simulation settings.
+
+    Args:
+        hopper: The robot model.
+        sim: Step, control period, duration, logging, integrator, fall thresholds.
+    """
+
+    def __init__(self, hopper: HopperModel, sim: SimParams) -> None:
+        self.hopper = hopper
+        self.sim = sim
+        self._engine = load_engine()
+        self._batch = self._engine.Batch(robot_description(hopper), _settings(sim))
+        self.controllers: list[Controller] = []
+
+    def __len__(self) -> int:
+        return len(self.controllers)
+
+    def add(self, controller: Controller, ground: GroundParams) -> int:
+        """Add a hopper; returns its index."""
+        g = asdict(ground)
+        b = self._batch
+        kind = type(controller)
+        if kind is HoppingController:
+            index = b.add_hopping(g, asdict(controller.params), asdict(controller.plan))
+        elif kind is JointHold:
+            fixed = controller.fixed_angles
+            angles = None if fixed is None else fixed.tolist()
+            index = b.add_joint_hold(g, angles, controller.kp, controller.kd)
+        elif kind is HeldTorque:
+            index = b.add_held_torque(g, controller.torque.tolist())
+        elif kind is ZeroTorque:
+            index = b.add_held_torque(g, [0.0, 0.0, 0.0])
+        else:
+            index = b.add_callback(g, *_callbacks(controller))
+        self.controllers.append(controller)
+        return index
+
+    def set_torque(self, index: int, torque: np.ndarray) -> None:
+        """Set the torques a :class:`HeldTorque` hopper holds from now on [N m]."""
+        self._batch.set_torque(index, [float(x) for x in torque])
+
+    def reset(self, index: int, q0: np.ndarray, v0: np.ndarray, t0: float = 0.0) -> None:
+        """Start hopper ``index`` from (q0, v0) at t0, its controller reset and called."""
+        self._batch.reset(
+            index, np.ascontiguousarray(q0, float), np.ascontiguousarray(v0, float), t0
+        )
+
+    def step(self, index: int) -> bool:
+        """One physics step of one hopper; False if the step would be non-finite."""
+        return bool(self._batch.step(index))
+
+    def snapshot(self, index: int) -> dict[str, Any]:
+        """The state of one hopper (see :meth:`hopperpin.reference.ReferenceHopper.snapshot`)."""
+        return self._batch.snapshot(index)
+
+    def run(
+        self,
+        log: dict[str, np.ndarray],
+        *,
+        num_threads: int | None = None,
+        progress: Callable[[float], None] | None = None,
+    ) -> list[tuple[Stop, int, list[tuple[float, int, int]]]]:
+        """Run every hopper (already reset) to its end, logging into ``log``.
+
+        Args:
+            log: The arrays of :func:`hopperpin.recording.allocate_log`, for len(self)
+                hoppers.
+            num_threads: Threads; ``None``: :func:`default_num_threads`.
+            progress: Called now and then with the fraction of steps done (0 to 1).
+
+        Returns:
+            For each hopper: how it stopped, the samples recorded, its events.
+        """
+        n = len(self)
+        threads = default_num_threads(n) if num_threads is None else num_threads
+        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+            raise ParameterError(
+                f"num_threads must be a positive integer, got {threads!r}",
+                field="num_threads",
+                value=threads,
+            )
+        capacity = log["t"].shape[1]
+        total = max(1, n * self.sim.n_steps)
+        handle = self._batch.start(log, capacity, threads)
+        try:
+            while not handle.wait(0.05):
+                if progress is not None:
+                    progress(min(1.0, handle.steps_done / total))
+        except KeyboardInterrupt:
+            handle.interrupt()
+            handle.wait(-1.0)
+        if progress is not None:
+            progress(1.0)
+        out = []
+        for i in range(n):
+            o = self._batch.outcome(i)
+            stop = Stop(
+                STATUS_NAMES[o["status"]], Cause(o["cause"]), o["step"], o["t"], tuple(o["values"])
+            )
+            events = list(zip(o["event_t"], o["event_point"], o["event_kind"], strict=True))
+            out.append((stop, int(o["recorded"]), events))
+        return out
+
+
+def _callbacks(
+    controller: Controller,
+) -> tuple[Callable[..., None], Callable[..., tuple], Callable[..., float] | None]:
+    """reset(t, q, v), compute(t, q, v) and event_value(q, v) (or None) for the engine,
+    around a Python controller."""
+
+    def reset(t: float, q: list[float], v: list[float]) -> None:
+        controller.reset(t, np.array(q), np.array(v))
+
+    def compute(t: float, q: list[float], v: list[float]) -> tuple:
+        tau = checked_torques(controller, t, np.array(q), np.array(v))
+        phase, spring_force, spring_stiffness, G = telemetry(controller)
+        return (
+            tau.tolist(),
+            phase,
+            spring_force.tolist(),
+            spring_stiffness,
+            None if G is None else G.ravel().tolist(),
+        )
+
+    event = getattr(controller, "event_value", None)
+
+    def event_value(q: list[float], v: list[float]) -> float:
+        assert event is not None
+        return float(event(np.array(q), np.array(v)))
+
+    return reset, compute, None if event is None else event_value

@@ -1,0 +1,347 @@
+"""The reference engine: one hopper stepped, checked and logged, in readable Python.
+
+This is the definition the compiled engine (``src/engine.cpp``) implements: the same
+steps (:mod:`hopperpin.integrators`), the same controller calls, the same checks in the
+same order and the same samples (see :mod:`hopperpin.recording` for the rules). The tests
+run both on the same runs and compare every channel bit for bit. It is also the engine for
+a controller whose every step one wants to follow in Python, at about 30 times the cost.
+
+Each physics step of length dt, from the state at t_k = t_0 + k dt:
+
+1. every ``control_decimation`` steps the controller returns the joint torques from
+   (t_k, q_k, v_k), held in between (zero-order hold);
+2. :func:`hopperpin.integrators.apply_ground_law`, then the acceleration and the update
+   of the configured integrator, and the bookkeeping (:func:`hopperpin.integrators.advance`);
+3. the step is kept only if everything it produced is finite.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+
+from . import integrators
+from .contact import ContactMode, GroundContact
+from .control.base import Controller, checked_torques, telemetry
+from .control.kinematics import rotate
+from .integrators import StepState
+from .model import HopperModel
+from .params import GroundParams, SimParams
+from .recording import (
+    BLOWUP_SPEED,
+    ENERGY_SLACK,
+    EVENT_ITERATIONS,
+    EVENT_TOLERANCE,
+    LOOP_CHANNELS,
+    Cause,
+    Stop,
+    isfinite_all,
+)
+
+
+class ReferenceHopper:
+    """One hopper under a controller, stepped in Python.
+
+    Args:
+        hopper: The robot model.
+        controller: Any :class:`~hopperpin.control.base.Controller`.
+        ground: The ground law's parameters.
+        sim: Step, control period, integrator and the fall thresholds.
+
+    Attributes:
+        state: The :class:`~hopperpin.integrators.StepState` after the last step.
+        t: Simulated time [s], ``t0 + step_index * dt``.
+        step_index: Steps taken since :meth:`reset`.
+        control: What the controller returned at its last call: (tau, phase,
+            spring_force, spring_stiffness, torque_velocity_jacobian).
+        stop: How the run ended, once it has (else None).
+        events: (t, point, kind) of every contact change: kind 0 touchdown, 1 lift-off.
+    """
+
+    def __init__(
+        self, hopper: HopperModel, controller: Controller, ground: GroundParams, sim: SimParams
+    ) -> None:
+        self.hopper = hopper
+        self.controller = controller
+        self.ground_params = ground
+        self.sim = sim
+        self.contact = GroundContact(ground, sim.dt)
+        self.data = hopper.create_data()
+        self._points = [tuple(map(float, p)) for p in hopper.contact_points_in_foot()]
+        self._knee, self._hip = hopper.knee_offset, hopper.hip_offset
+        self._event_start: float | None = None
+        self.events_located = 0
+        self.state = StepState()
+        self.t0 = self.t = 0.0
+        self.step_index = 0
+        self.control: tuple[np.ndarray, int, np.ndarray, float, np.ndarray | None] = (
+            np.zeros(3),
+            0,
+            np.zeros(2),
+            0.0,
+            None,
+        )
+        self.stop: Stop | None = None
+        self.events: list[tuple[float, int, int]] = []
+
+    def reset(self, q0: np.ndarray, v0: np.ndarray, t0: float = 0.0) -> None:
+        """Start from (q0, v0) at t0 with the ground at rest; the controller is reset and
+        called once, so that sample 0 holds its output at t0."""
+        self.state = StepState(q=np.array(q0, dtype=float), v=np.array(v0, dtype=float))
+        self.t0 = self.t = float(t0)
+        self.step_index = 0
+        self.stop = None
+        self.events = []
+        self.events_located = 0
+        self.controller.reset(self.t, self.state.q, self.state.v)
+        self._call_controller()
+        self.state.tau = self.control[0].copy()
+
+    def _call_controller(self, t: float | None = None, state: StepState | None = None) -> None:
+        """Call the controller at t (default: now) with a state (default: the current one)
+        and keep what it returns, and its event value there (None if it has none)."""
+        c = self.controller
+        t = self.t if t is None else t
+        state = self.state if state is None else state
+        tau = checked_torques(c, t, state.q, state.v)
+        self.control = (tau, *telemetry(c))
+        event_value = getattr(c, "event_value", None)
+        self._event_start = None if event_value is None else float(event_value(state.q, state.v))
+
+    def _advanced(self, state: StepState, h: float) -> StepState:
+        """A copy of ``state`` advanced by h with the held torques."""
+        tau, _, _, _, G = self.control
+        nxt = StepState(
+            q=state.q,
+            v=state.v,
+            a=state.a,
+            tau=state.tau,
+            forces=list(state.forces),
+            ground=list(state.ground),
+            modes=list(state.modes),
+            impulse=list(state.impulse),
+            work_actuator=state.work_actuator,
+            work_contact=state.work_contact,
+        )
+        with np.errstate(over="ignore", invalid="ignore"):
+            integrators.step(
+                self.sim.integrator,
+                self.hopper.model,
+                self.data,
+                self.contact,
+                nxt,
+                self._points,
+                tau,
+                G,
+                h,
+            )
+        return nxt
+
+    def _split_at_event(self, g_start: float, g_end: float, full: StepState) -> StepState:
+        """The step with the controller called at its event inside (see the module docstring).
+
+        The event's time is found by the Illinois variant of regula falsi on the
+        controller's event value, bracketed by the step's start (> 0) and end (<= 0),
+        to :data:`EVENT_TOLERANCE` of the step; each trial is a step from the start of that
+        length. The controller is then called at the first trial time found past the
+        event, and the step is finished from there with its new torques.
+        """
+        dt = self.sim.dt
+        event_value = self.controller.event_value  # type: ignore[attr-defined]
+        lo, hi, g_lo, g_hi, at_hi = 0.0, 1.0, g_start, g_end, full
+        side = 0
+        for _ in range(EVENT_ITERATIONS):
+            theta = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
+            if not lo < theta < hi:
+                theta = 0.5 * (lo + hi)
+            trial = self._advanced(self.state, theta * dt)
+            g = float(event_value(trial.q, trial.v))
+            if g <= 0.0:
+                hi, g_hi, at_hi = theta, g, trial
+                if side == -1:
+                    g_lo *= 0.5
+                side = -1
+            else:
+                lo, g_lo = theta, g
+                if side == 1:
+                    g_hi *= 0.5
+                side = 1
+            if hi - lo <= EVENT_TOLERANCE:
+                break
+        self._call_controller(self.t + hi * dt, at_hi)
+        self.events_located += 1
+        end = self._advanced(at_hi, (1.0 - hi) * dt) if hi < 1.0 else at_hi
+        self._event_start = float(event_value(end.q, end.v))
+        return end
+
+    def step(self) -> bool:
+        """One physics step; False (the state left as it was) if it would be non-finite."""
+        sim = self.sim
+        if self.step_index % sim.control_decimation == 0:
+            self._call_controller()
+        nxt = self._advanced(self.state, sim.dt)
+        g_start = self._event_start
+        if g_start is not None and g_start > 0.0:
+            g_end = float(self.controller.event_value(nxt.q, nxt.v))  # type: ignore[attr-defined]
+            if g_end <= 0.0:
+                nxt = self._split_at_event(g_start, g_end, nxt)
+            else:
+                self._event_start = g_end
+        tau, _, spring_force, spring_stiffness, _ = self.control
+        finite = isfinite_all(
+            nxt.q,
+            nxt.v,
+            nxt.a,
+            nxt.tau,
+            nxt.forces,
+            nxt.ground,
+            nxt.impulse,
+            nxt.work_actuator + nxt.work_contact,
+            spring_force,
+            float(spring_stiffness),
+        )
+        if not finite:
+            if not isfinite_all(tau):
+                self._set_stop("diverged", Cause.NON_FINITE_TORQUE, tau.tolist())
+            elif not isfinite_all(nxt.forces):
+                self._set_stop("diverged", Cause.NON_FINITE_FORCE, nxt.forces)
+            elif not isfinite_all(nxt.a):
+                self._set_stop("diverged", Cause.NON_FINITE_ACCELERATION, nxt.a.tolist())
+            else:
+                self._set_stop("diverged", Cause.OVERFLOW, [])
+            return False
+        self.state = nxt
+        self.step_index += 1
+        self.t = self.t0 + self.step_index * sim.dt
+        return True
+
+    def _set_stop(self, status: str, cause: Cause, values: list[float]) -> None:
+        self.stop = Stop(status, cause, self.step_index, self.t, tuple(map(float, values)))
+
+    def hip_height(self) -> float:
+        """Height of the hip [m], z + the leg's vertical extent (eqs. (6)-(9))."""
+        _, z, beta, th1, th2, _ = self.state.q.tolist()
+        psi1 = beta + th1
+        psi2 = psi1 + th2
+        _, k_z = rotate(*self._knee, math.cos(psi1), math.sin(psi1))
+        _, h_z = rotate(*self._hip, math.cos(psi2), math.sin(psi2))
+        return z + (k_z + h_z)
+
+    def body_tilt(self) -> float:
+        """|beta + theta1 + theta2 + theta3|, the body's pitch [rad]."""
+        q = self.state.q
+        return abs(float(q[2] + q[3] + q[4] + q[5]))
+
+    def check_after_step(self) -> bool:
+        """The checks after a step (see :mod:`hopperpin.recording`); True to stop."""
+        s, sim = self.state, self.sim
+        speed = max(abs(x) for x in s.v.tolist())
+        if speed > BLOWUP_SPEED:
+            self._set_stop("diverged", Cause.BLOW_UP, [speed])
+            return True
+        if s.work_contact > ENERGY_SLACK:
+            p = self.ground_params
+            g = s.ground
+            stored = 0.5 * (
+                p.tangential_stiffness * (g[0] * g[0] + g[2] * g[2])
+                + p.normal_stiffness * (g[1] * g[1] + g[3] * g[3])
+            )
+            if s.work_contact > stored + ENERGY_SLACK:
+                self._set_stop("diverged", Cause.ENERGY, [s.work_contact, stored])
+                return True
+        hip_z, tilt = self.hip_height(), self.body_tilt()
+        if hip_z < sim.fall_hip_height or tilt > sim.fall_body_tilt:
+            self._set_stop("fell", Cause.FALL, [hip_z, tilt])
+            return True
+        return False
+
+    def run(
+        self, log: dict[str, np.ndarray], progress: Callable[[float], None] | None = None
+    ) -> int:
+        """Run from the current state to the end, logging into row 0 of ``log`` (the
+        arrays of :func:`hopperpin.recording.allocate_log`). Returns the samples recorded.
+        """
+        sim = self.sim
+        n_steps = sim.n_steps
+        recorded = 0
+        last = -1
+
+        def record() -> None:
+            nonlocal recorded, last
+            if last == self.step_index:
+                return
+            s = self.state
+            _, phase, spring_force, spring_stiffness, _ = self.control
+            row = {
+                "t": self.t,
+                "q": s.q,
+                "v": s.v,
+                "a": s.a,
+                "tau": s.tau,
+                "contact_force": np.reshape(s.forces, (2, 2)),
+                "contact_impulse": np.reshape(s.impulse, (2, 2)),
+                "ground": np.reshape(s.ground, (2, 2)),
+                "contact_mode": s.modes,
+                "phase": phase,
+                "spring_force": spring_force,
+                "spring_stiffness": spring_stiffness,
+                "actuator_work": s.work_actuator,
+                "contact_work": s.work_contact,
+            }
+            for name in LOOP_CHANNELS:
+                log[name][0, recorded] = row[name]
+            recorded += 1
+            last = self.step_index
+
+        record()
+        prev = list(self.state.modes)
+        progress_every = max(1, n_steps // 100)
+        try:
+            for n in range(n_steps):
+                if not self.step():
+                    break
+                modes = self.state.modes
+                for i in range(2):
+                    now = modes[i] != ContactMode.FREE
+                    if now != (prev[i] != ContactMode.FREE):
+                        self.events.append((self.t, i, 0 if now else 1))
+                    prev[i] = modes[i]
+                if self.check_after_step():
+                    break
+                if self.step_index % sim.log_every == 0:
+                    record()
+                if progress is not None and n % progress_every == 0:
+                    progress(n / n_steps)
+        except KeyboardInterrupt:
+            self._set_stop("interrupted", Cause.INTERRUPT, [])
+        if self.stop is None:
+            self.stop = Stop("completed", Cause.NONE, self.step_index, self.t)
+        record()
+        if progress is not None:
+            progress(1.0)
+        return recorded
+
+    def snapshot(self) -> dict[str, Any]:
+        """The state, as the compiled engine's ``snapshot`` gives it."""
+        s = self.state
+        _, phase, spring_force, spring_stiffness, _ = self.control
+        return {
+            "t": self.t,
+            "step_index": self.step_index,
+            "q": s.q.tolist(),
+            "v": s.v.tolist(),
+            "a": s.a.tolist(),
+            "tau": s.tau.tolist(),
+            "forces": list(s.forces),
+            "ground": list(s.ground),
+            "modes": list(s.modes),
+            "impulse": list(s.impulse),
+            "work_actuator": s.work_actuator,
+            "work_contact": s.work_contact,
+            "phase": int(phase),
+            "spring_force": list(map(float, spring_force)),
+            "spring_stiffness": float(spring_stiffness),
+        }

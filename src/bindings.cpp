@@ -1,0 +1,433 @@
+// Python bindings of the engine: conversions only, no law lives here.
+//
+// The Python front is hopperpin/engine.py; users never import this module.
+#include <nanobind/nanobind.h>
+#include <nanobind/ndarray.h>
+#include <nanobind/stl/function.h>
+#include <nanobind/stl/string.h>
+#include <nanobind/stl/vector.h>
+
+#include <chrono>
+#include <condition_variable>
+#include <mutex>
+#include <set>
+#include <thread>
+
+#include <pinocchio/config.hpp>
+
+#include "engine.hpp"
+
+namespace nb = nanobind;
+using namespace hopperpin;
+
+namespace {
+
+using Doubles = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
+
+// Reads the fields of a parameter dict, refusing a missing or unexpected key:
+// the Python dataclass and the C++ struct must name the same fields.
+class Fields {
+ public:
+  Fields(const nb::dict& d, const char* what) : d_(d), what_(what) {}
+  double num(const char* key) { return nb::cast<double>(get(key)); }
+  bool flag(const char* key) { return nb::cast<bool>(get(key)); }
+  void done() {
+    for (auto item : d_) {
+      const std::string key = nb::cast<std::string>(item.first);
+      if (!used_.count(key)) {
+        throw nb::value_error((std::string(what_) + ": the engine has no field " + key).c_str());
+      }
+    }
+  }
+
+ private:
+  nb::handle get(const char* key) {
+    if (!d_.contains(key)) {
+      throw nb::value_error((std::string(what_) + ": missing field " + key).c_str());
+    }
+    used_.insert(key);
+    return d_[key];
+  }
+  const nb::dict& d_;
+  const char* what_;
+  std::set<std::string> used_;
+};
+
+GroundParams ground_from(const nb::dict& d) {
+  Fields f(d, "GroundParams");
+  GroundParams p;
+  p.normal_stiffness = f.num("normal_stiffness");
+  p.normal_damping = f.num("normal_damping");
+  p.tangential_stiffness = f.num("tangential_stiffness");
+  p.tangential_damping = f.num("tangential_damping");
+  p.friction_coefficient = f.num("friction_coefficient");
+  f.done();
+  return p;
+}
+
+ControllerParams controller_from(const nb::dict& d) {
+  Fields f(d, "ControllerParams");
+  ControllerParams p;
+  p.flight_kp = f.num("flight_kp");
+  p.flight_kd = f.num("flight_kd");
+  p.compression_stiffness = f.num("compression_stiffness");
+  p.decompression_stiffness = f.num("decompression_stiffness");
+  p.leg_rest_length = f.num("leg_rest_length");
+  p.spring_preload = f.num("spring_preload");
+  p.stance_kp = f.num("stance_kp");
+  p.stance_kd = f.num("stance_kd");
+  p.desired_speed = f.num("desired_speed");
+  p.foot_placement_gain = f.num("foot_placement_gain");
+  p.max_speed_error = f.num("max_speed_error");
+  p.foot_placement_integral_gain = f.num("foot_placement_integral_gain");
+  p.stance_duration_guess = f.num("stance_duration_guess");
+  p.apex_height = f.num("apex_height");
+  p.minimum_decompression_stiffness = f.num("minimum_decompression_stiffness");
+  p.height_control = f.flag("height_control");
+  p.flight_feedforward = f.flag("flight_feedforward");
+  p.zmp_control = f.flag("zmp_control");
+  p.zmp_heel_target = f.num("zmp_heel_target");
+  p.zmp_toe_target = f.num("zmp_toe_target");
+  p.zmp_split = f.num("zmp_split");
+  p.support_margin = f.num("support_margin");
+  p.touchdown_height = f.num("touchdown_height");
+  f.done();
+  return p;
+}
+
+FlightPlan plan_from(const nb::dict& d) {
+  Fields f(d, "FlightPlan");
+  FlightPlan p;
+  p.swing_fraction = f.num("swing_fraction");
+  p.retraction = f.num("retraction");
+  p.min_swing_time = f.num("min_swing_time");
+  p.rearm_height = f.num("rearm_height");
+  p.landing_match = f.num("landing_match");
+  p.landing_time = f.num("landing_time");
+  f.done();
+  return p;
+}
+
+Settings settings_from(const nb::dict& d) {
+  Fields f(d, "Settings");
+  Settings s;
+  s.dt = f.num("dt");
+  s.control_decimation = static_cast<long>(f.num("control_decimation"));
+  s.n_steps = static_cast<long>(f.num("n_steps"));
+  s.log_every = static_cast<long>(f.num("log_every"));
+  s.integrator = static_cast<int>(f.num("integrator"));
+  s.fall_hip_height = f.num("fall_hip_height");
+  s.fall_body_tilt = f.num("fall_body_tilt");
+  s.blowup_speed = f.num("blowup_speed");
+  s.energy_slack = f.num("energy_slack");
+  s.event_tolerance = f.num("event_tolerance");
+  s.event_iterations = static_cast<long>(f.num("event_iterations"));
+  f.done();
+  return s;
+}
+
+void copy6(const Doubles& x, double out[6], const char* name) {
+  if (x.shape(0) != 6) throw nb::value_error((std::string(name) + " must have 6 elements").c_str());
+  for (int i = 0; i < 6; ++i) out[i] = x(i);
+}
+
+Robot robot_from(const nb::dict& d) {
+  Robot r;
+  const auto types = nb::cast<std::vector<int>>(d["joint_types"]);
+  const auto placements = nb::cast<std::vector<std::vector<double>>>(d["joint_placements"]);
+  const auto inertias = nb::cast<std::vector<std::vector<double>>>(d["inertias"]);
+  std::vector<std::array<double, 3>> pl;
+  std::vector<std::array<double, 10>> in;
+  for (const auto& p : placements) pl.push_back({p.at(0), p.at(1), p.at(2)});
+  for (const auto& p : inertias) {
+    std::array<double, 10> a{};
+    for (int k = 0; k < 10; ++k) a[k] = p.at(k);
+    in.push_back(a);
+  }
+  r.gravity = nb::cast<double>(d["gravity"]);
+  r.model = build_chain(types, pl, in, r.gravity);
+  r.total_mass = nb::cast<double>(d["total_mass"]);
+  r.foot_mass = nb::cast<double>(d["foot_mass"]);
+  const auto points = nb::cast<std::vector<std::vector<double>>>(d["contact_points"]);
+  for (int i = 0; i < 2; ++i) r.contact_points[i] = {points.at(i).at(0), points.at(i).at(1)};
+  const auto knee = nb::cast<std::vector<double>>(d["knee_offset"]);
+  const auto hip = nb::cast<std::vector<double>>(d["hip_offset"]);
+  r.knee_offset = {knee.at(0), knee.at(1)};
+  r.hip_offset = {hip.at(0), hip.at(1)};
+  r.shank_length = nb::cast<double>(d["shank_length"]);
+  r.thigh_length = nb::cast<double>(d["thigh_length"]);
+  r.sole_depth = nb::cast<double>(d["sole_depth"]);
+  const auto links = nb::cast<std::vector<std::vector<double>>>(d["links"]);
+  for (int i = 0; i < 4; ++i) {
+    r.link_mass[i] = links.at(i).at(0);
+    r.link_com[i] = {links.at(i).at(1), links.at(i).at(2)};
+  }
+  return r;
+}
+
+// A run of the batch on worker threads, waited for from Python.
+class RunHandle {
+ public:
+  explicit RunHandle(std::vector<Hopper>* hoppers) : hoppers_(hoppers) {}
+  ~RunHandle() {
+    interrupt_.store(true);
+    if (thread_.joinable()) thread_.join();
+  }
+  void start(std::vector<LogView> logs, int threads) {
+    logs_ = std::move(logs);
+    thread_ = std::thread([this, threads]() {
+      run_batch(*hoppers_, logs_, threads, interrupt_, steps_done_);
+      std::lock_guard<std::mutex> lock(mutex_);
+      finished_ = true;
+      cv_.notify_all();
+    });
+  }
+  bool wait(double timeout) {
+    nb::gil_scoped_release release;
+    std::unique_lock<std::mutex> lock(mutex_);
+    if (timeout < 0) {
+      cv_.wait(lock, [this] { return finished_; });
+    } else {
+      cv_.wait_for(lock, std::chrono::duration<double>(timeout), [this] { return finished_; });
+    }
+    if (finished_ && thread_.joinable()) {
+      lock.unlock();
+      thread_.join();
+    }
+    return finished_;
+  }
+  void interrupt() { interrupt_.store(true); }
+  long steps_done() const { return steps_done_.load(); }
+
+ private:
+  std::vector<Hopper>* hoppers_;
+  std::vector<LogView> logs_;
+  std::thread thread_;
+  std::mutex mutex_;
+  std::condition_variable cv_;
+  bool finished_ = false;
+  std::atomic<bool> interrupt_{false};
+  std::atomic<long> steps_done_{0};
+};
+
+template <typename T>
+T* column(const nb::dict& arrays, const char* name, std::size_t n, long capacity, long width) {
+  auto arr = nb::cast<nb::ndarray<T, nb::c_contig, nb::device::cpu>>(arrays[name]);
+  std::size_t expected = n * static_cast<std::size_t>(capacity) * static_cast<std::size_t>(width);
+  if (arr.size() != expected) {
+    throw nb::value_error((std::string("log array ") + name + " has the wrong size").c_str());
+  }
+  return arr.data();
+}
+
+// The batch: hoppers sharing one robot and one set of settings.
+class Batch {
+ public:
+  Batch(const nb::dict& robot, const nb::dict& settings)
+      : robot_(std::make_unique<Robot>(robot_from(robot))),
+        settings_(settings_from(settings)),
+        data_(robot_->model) {}
+
+  std::size_t add_hopping(const nb::dict& ground, const nb::dict& params, const nb::dict& plan) {
+    hoppers_.emplace_back(robot_.get(), ground_from(ground),
+                          HoppingController(robot_.get(), controller_from(params), plan_from(plan)),
+                          settings_);
+    return hoppers_.size() - 1;
+  }
+  std::size_t add_joint_hold(const nb::dict& ground, nb::object angles, double kp, double kd) {
+    JointHold c;
+    c.kp = kp;
+    c.kd = kd;
+    if (!angles.is_none()) {
+      const auto a = nb::cast<std::vector<double>>(angles);
+      for (int i = 0; i < 3; ++i) c.angles[i] = a.at(i);
+      c.fixed = true;
+    }
+    hoppers_.emplace_back(robot_.get(), ground_from(ground), c, settings_);
+    return hoppers_.size() - 1;
+  }
+  std::size_t add_held_torque(const nb::dict& ground, const std::vector<double>& torque) {
+    HeldTorque c;
+    for (int i = 0; i < 3; ++i) c.torque[i] = torque.at(i);
+    hoppers_.emplace_back(robot_.get(), ground_from(ground), c, settings_);
+    return hoppers_.size() - 1;
+  }
+  // reset(t, q, v) and compute(t, q, v) -> (tau, phase, spring_force, spring_stiffness,
+  // torque_velocity_jacobian or None), Python callables.
+  std::size_t add_callback(const nb::dict& ground, nb::object reset, nb::object compute,
+                           nb::object event_value) {
+    CallbackController c;
+    if (!event_value.is_none()) {
+      auto keep_event = std::make_shared<nb::object>(event_value);
+      c.event_value = [keep_event](const double* q, const double* v) {
+        nb::gil_scoped_acquire gil;
+        return nb::cast<double>((*keep_event)(vec6(q), vec6(v)));
+      };
+    }
+    auto keep_reset = std::make_shared<nb::object>(reset);
+    auto keep_compute = std::make_shared<nb::object>(compute);
+    c.reset = [keep_reset](double t, const double* q, const double* v) {
+      nb::gil_scoped_acquire gil;
+      (*keep_reset)(t, vec6(q), vec6(v));
+    };
+    c.compute = [keep_compute](double t, const double* q, const double* v, ControlOutput& out) {
+      nb::gil_scoped_acquire gil;
+      nb::tuple r = nb::cast<nb::tuple>((*keep_compute)(t, vec6(q), vec6(v)));
+      const auto tau = nb::cast<std::vector<double>>(r[0]);
+      for (int i = 0; i < 3; ++i) out.tau[i] = tau.at(i);
+      out.phase = nb::cast<int>(r[1]);
+      const auto spring = nb::cast<std::vector<double>>(r[2]);
+      out.spring_force[0] = spring.at(0);
+      out.spring_force[1] = spring.at(1);
+      out.spring_stiffness = nb::cast<double>(r[3]);
+      for (auto& row : out.torque_velocity_jacobian) std::fill(std::begin(row), std::end(row), 0.0);
+      if (!r[4].is_none()) {
+        const auto G = nb::cast<std::vector<double>>(r[4]);
+        for (int i = 0; i < 18; ++i) out.torque_velocity_jacobian[i / 6][i % 6] = G.at(i);
+      }
+    };
+    hoppers_.emplace_back(robot_.get(), ground_from(ground), std::move(c), settings_);
+    return hoppers_.size() - 1;
+  }
+
+  std::size_t size() const { return hoppers_.size(); }
+
+  void reset(std::size_t i, const Doubles& q0, const Doubles& v0, double t0) {
+    double q[6], v[6];
+    copy6(q0, q, "q0");
+    copy6(v0, v, "v0");
+    at(i).reset(q, v, t0, data_);
+  }
+
+  // Starts every hopper's run on worker threads; the handle is waited for.
+  RunHandle* start(const nb::dict& arrays, long capacity, int threads) {
+    const std::size_t n = hoppers_.size();
+    std::vector<LogView> logs(n);
+    double* t = column<double>(arrays, "t", n, capacity, 1);
+    double* q = column<double>(arrays, "q", n, capacity, 6);
+    double* v = column<double>(arrays, "v", n, capacity, 6);
+    double* a = column<double>(arrays, "a", n, capacity, 6);
+    double* tau = column<double>(arrays, "tau", n, capacity, 3);
+    double* cf = column<double>(arrays, "contact_force", n, capacity, 4);
+    double* ci = column<double>(arrays, "contact_impulse", n, capacity, 4);
+    double* gr = column<double>(arrays, "ground", n, capacity, 4);
+    int8_t* cm = column<int8_t>(arrays, "contact_mode", n, capacity, 2);
+    int8_t* ph = column<int8_t>(arrays, "phase", n, capacity, 1);
+    double* sf = column<double>(arrays, "spring_force", n, capacity, 2);
+    double* ss = column<double>(arrays, "spring_stiffness", n, capacity, 1);
+    double* aw = column<double>(arrays, "actuator_work", n, capacity, 1);
+    double* cw = column<double>(arrays, "contact_work", n, capacity, 1);
+    for (std::size_t i = 0; i < n; ++i) {
+      const std::size_t o = i * static_cast<std::size_t>(capacity);
+      logs[i] = LogView{capacity,  t + o,      q + 6 * o,  v + 6 * o,  a + 6 * o,
+                        tau + 3 * o, cf + 4 * o, ci + 4 * o, gr + 4 * o, cm + 2 * o,
+                        ph + o,      sf + 2 * o, ss + o,     aw + o,     cw + o};
+    }
+    auto* handle = new RunHandle(&hoppers_);
+    handle->start(std::move(logs), threads);
+    return handle;
+  }
+
+  bool step(std::size_t i) { return at(i).step(data_); }
+
+  void set_torque(std::size_t i, const std::vector<double>& torque) {
+    auto* held = std::get_if<HeldTorque>(&at(i).controller);
+    if (held == nullptr) throw nb::type_error("that hopper's controller does not hold torques");
+    for (int k = 0; k < 3; ++k) held->torque[k] = torque.at(k);
+  }
+
+  nb::dict outcome(std::size_t i) {
+    Hopper& h = at(i);
+    if (h.error) {
+      std::exception_ptr e = h.error;
+      h.error = nullptr;
+      std::rethrow_exception(e);
+    }
+    nb::dict d;
+    d["status"] = h.stop.status;
+    d["cause"] = h.stop.cause;
+    d["step"] = h.stop.step;
+    d["t"] = h.stop.t;
+    d["values"] = std::vector<double>(std::begin(h.stop.values), std::end(h.stop.values));
+    d["recorded"] = h.recorded;
+    std::vector<double> et;
+    std::vector<int> ep, ek;
+    for (const Event& e : h.events) {
+      et.push_back(e.t);
+      ep.push_back(e.point);
+      ek.push_back(e.kind);
+    }
+    d["event_t"] = et;
+    d["event_point"] = ep;
+    d["event_kind"] = ek;
+    return d;
+  }
+
+  nb::dict snapshot(std::size_t i) {
+    const Hopper& h = at(i);
+    const StepState& s = h.state;
+    nb::dict d;
+    d["t"] = h.t;
+    d["step_index"] = h.step_index;
+    d["q"] = std::vector<double>(s.q, s.q + 6);
+    d["v"] = std::vector<double>(s.v, s.v + 6);
+    d["a"] = std::vector<double>(s.a, s.a + 6);
+    d["tau"] = std::vector<double>(s.tau, s.tau + 3);
+    d["forces"] = std::vector<double>(s.forces, s.forces + 4);
+    d["ground"] = std::vector<double>(s.ground, s.ground + 4);
+    d["modes"] = std::vector<int>(s.modes, s.modes + 2);
+    d["impulse"] = std::vector<double>(s.impulse, s.impulse + 4);
+    d["work_actuator"] = s.work_actuator;
+    d["work_contact"] = s.work_contact;
+    d["phase"] = h.control.phase;
+    d["spring_force"] = std::vector<double>(h.control.spring_force, h.control.spring_force + 2);
+    d["spring_stiffness"] = h.control.spring_stiffness;
+    return d;
+  }
+
+ private:
+  static nb::object vec6(const double* x) {
+    nb::list l;
+    for (int i = 0; i < 6; ++i) l.append(x[i]);
+    return l;
+  }
+  Hopper& at(std::size_t i) {
+    if (i >= hoppers_.size()) throw nb::index_error("no hopper of that index");
+    return hoppers_[i];
+  }
+  const Hopper& at(std::size_t i) const {
+    if (i >= hoppers_.size()) throw nb::index_error("no hopper of that index");
+    return hoppers_[i];
+  }
+
+  std::unique_ptr<Robot> robot_;
+  Settings settings_;
+  pinocchio::Data data_;
+  std::vector<Hopper> hoppers_;
+};
+
+}  // namespace
+
+NB_MODULE(_engine, m) {
+  m.doc() = "hopperpin's compiled engine (use it through hopperpin.engine).";
+  m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
+  nb::class_<RunHandle>(m, "RunHandle")
+      .def("wait", &RunHandle::wait, nb::arg("timeout"))
+      .def("interrupt", &RunHandle::interrupt)
+      .def_prop_ro("steps_done", &RunHandle::steps_done);
+  nb::class_<Batch>(m, "Batch")
+      .def(nb::init<const nb::dict&, const nb::dict&>())
+      .def("add_hopping", &Batch::add_hopping)
+      .def("add_joint_hold", &Batch::add_joint_hold, nb::arg("ground"), nb::arg("angles").none(),
+           nb::arg("kp"), nb::arg("kd"))
+      .def("add_held_torque", &Batch::add_held_torque)
+      .def("add_callback", &Batch::add_callback, nb::arg("ground"), nb::arg("reset"),
+           nb::arg("compute"), nb::arg("event_value").none())
+      .def("__len__", &Batch::size)
+      .def("reset", &Batch::reset)
+      .def("start", &Batch::start, nb::keep_alive<0, 1>(), nb::rv_policy::take_ownership)
+      .def("step", &Batch::step, nb::call_guard<nb::gil_scoped_release>())
+      .def("set_torque", &Batch::set_torque)
+      .def("outcome", &Batch::outcome)
+      .def("snapshot", &Batch::snapshot);
+}

@@ -1,0 +1,91 @@
+// The leg's closed-form kinematics, eqs. (6)-(9).
+//
+// Python counterpart: hopperpin/control/kinematics.py (LegSensor,
+// leg_inverse_kinematics). Same expressions in the same order, so that the two
+// agree bit for bit (the build disables floating-point contraction).
+#pragma once
+
+#include <algorithm>
+#include <cmath>
+
+#include "robot.hpp"
+
+namespace hopperpin {
+
+// R_y(psi) (a, c) of eq. (9), from the angle's cosine and sine.
+inline Point2 rotate(const Point2& p, double cos_psi, double sin_psi) {
+  return {p.x * cos_psi + p.z * sin_psi, -p.x * sin_psi + p.z * cos_psi};
+}
+
+struct LegSensor {
+  double leg[2] = {0.0, 0.0};           // hip - ankle, world [m]
+  double hip_velocity[2] = {0.0, 0.0};  // [m/s]
+  double jacobian[2][2] = {{0.0, 0.0}, {0.0, 0.0}};
+  double sole_heights[2] = {0.0, 0.0};
+  double com[2] = {0.0, 0.0};
+  double com_velocity[2] = {0.0, 0.0};
+
+  void update(const Robot& r, const double* q, const double* v) {
+    const double x = q[0], z = q[1], beta = q[2], th1 = q[3], th2 = q[4], th3 = q[5];
+    const double xd = v[0], zd = v[1], betad = v[2], th1d = v[3], th2d = v[4], th3d = v[5];
+    const double psi1 = beta + th1;
+    const double psi2 = psi1 + th2;
+    const double psi3 = psi2 + th3;
+    const double cb = std::cos(beta), sb = std::sin(beta);
+    const double c1 = std::cos(psi1), s1 = std::sin(psi1);
+    const double c2 = std::cos(psi2), s2 = std::sin(psi2);
+    const double c3 = std::cos(psi3), s3 = std::sin(psi3);
+    const Point2 k = rotate(r.knee_offset, c1, s1);
+    const Point2 h = rotate(r.hip_offset, c2, s2);
+    const double leg_x = k.x + h.x, leg_z = k.z + h.z;
+    leg[0] = leg_x;
+    leg[1] = leg_z;
+    const double psi1d = betad + th1d;
+    const double psi2d = psi1d + th2d;
+    const double psi3d = psi2d + th3d;
+    hip_velocity[0] = xd + psi1d * k.z + psi2d * h.z;
+    hip_velocity[1] = zd - psi1d * k.x - psi2d * h.x;
+    jacobian[0][0] = leg_z;
+    jacobian[1][0] = -leg_x;
+    jacobian[0][1] = h.z;
+    jacobian[1][1] = -h.x;
+    const Point2& p1 = r.contact_points[0];
+    const Point2& p2 = r.contact_points[1];
+    sole_heights[0] = z + rotate(p1, cb, sb).z;
+    sole_heights[1] = z + rotate(p2, cb, sb).z;
+    const double m0 = r.link_mass[0], m1 = r.link_mass[1], m2 = r.link_mass[2],
+                 m3 = r.link_mass[3];
+    const Point2 r0 = rotate(r.link_com[0], cb, sb);
+    const Point2 r1 = rotate(r.link_com[1], c1, s1);
+    const Point2 g2 = rotate(r.link_com[2], c2, s2);
+    const Point2 g3 = rotate(r.link_com[3], c3, s3);
+    const double r2x = k.x + g2.x, r2z = k.z + g2.z;
+    const double r3x = leg_x + g3.x, r3z = leg_z + g3.z;
+    const double px = m0 * r0.x + m1 * r1.x + m2 * r2x + m3 * r3x;
+    const double pz = m0 * r0.z + m1 * r1.z + m2 * r2z + m3 * r3z;
+    const double v0x = betad * r0.z, v0z = -betad * r0.x;
+    const double v1x = psi1d * r1.z, v1z = -psi1d * r1.x;
+    const double v2x = psi1d * k.z + psi2d * g2.z, v2z = -psi1d * k.x - psi2d * g2.x;
+    const double v3x = psi1d * k.z + psi2d * h.z + psi3d * g3.z;
+    const double v3z = -psi1d * k.x - psi2d * h.x - psi3d * g3.x;
+    const double M = r.total_mass;
+    com[0] = x + px / M;
+    com[1] = z + pz / M;
+    com_velocity[0] = xd + (m0 * v0x + m1 * v1x + m2 * v2x + m3 * v3x) / M;
+    com_velocity[1] = zd + (m0 * v0z + m1 * v1z + m2 * v2z + m3 * v3z) / M;
+  }
+};
+
+// Absolute shank and thigh angles that put the hip at (dx, dz) from the ankle.
+inline void leg_inverse_kinematics(double dx, double dz, double l1, double l2, double& psi1,
+                                   double& psi2) {
+  double L = std::sqrt(dx * dx + dz * dz);
+  L = std::min(std::max(L, std::abs(l1 - l2) + 1e-9), l1 + l2 - 1e-9);
+  const double alpha = std::atan2(dx, dz);
+  const double gamma1 = std::acos((l1 * l1 + L * L - l2 * l2) / (2.0 * l1 * L));
+  const double gamma2 = std::acos((l2 * l2 + L * L - l1 * l1) / (2.0 * l2 * L));
+  psi1 = alpha + gamma1;
+  psi2 = alpha - gamma2;
+}
+
+}  // namespace hopperpin

@@ -1,0 +1,191 @@
+"""The compiled engine against the readable reference, channel by channel.
+
+Reference: :mod:`hopperpin.reference` with :mod:`hopperpin.integrators`,
+:mod:`hopperpin.contact` and :mod:`hopperpin.control`, in Python. The engine
+(``src/``) performs the same floating-point operations in the same order (no
+fused multiply-adds, the same Pinocchio binaries, the same libm), so every channel,
+event, status and message must be equal bit for bit: the tolerance is zero.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from hopperpin import HopperModel
+from hopperpin.control.passive import HeldTorque, JointHold, ZeroTorque
+from hopperpin.engine import load_engine, robot_description
+from hopperpin.params import GroundParams, SimParams
+from hopperpin.results import SimResult
+from hopperpin.scenarios import get_scenario
+from hopperpin.sim import Simulator
+
+
+def assert_identical(a: SimResult, b: SimResult) -> None:
+    """Every channel, the events, the status and the message equal bit for bit."""
+    assert a.status == b.status, (a.message, b.message)
+    assert a.message == b.message
+    assert a.meta["steps"] == b.meta["steps"]
+    np.testing.assert_array_equal(a.events, b.events)
+    assert set(a.arrays) == set(b.arrays)
+    for name in a.arrays:
+        x, y = a.arrays[name], b.arrays[name]
+        assert x.shape == y.shape, name
+        # NaN where the ZMP is undefined, in the same places.
+        assert np.array_equal(x, y, equal_nan=True), f"{name} differs"
+
+
+def both_engines(hopper: HopperModel, cfg, **sim_changes) -> tuple[SimResult, SimResult]:
+    sim = replace(cfg.sim, **sim_changes)
+    runs = []
+    for engine in ("compiled", "reference"):
+        s = Simulator(hopper, cfg.build_controller(hopper), cfg.ground, sim, engine=engine)
+        runs.append(s.run(np.array(cfg.initial.q), np.array(cfg.initial.v)))
+    return runs[0], runs[1]
+
+
+@pytest.mark.slow
+def test_paper_20_s_identical(hopper: HopperModel) -> None:
+    compiled, reference = both_engines(hopper, get_scenario("paper"))
+    assert compiled.status == "completed"
+    assert compiled.meta["engine"] == "compiled" and reference.meta["engine"] == "reference"
+    assert len(compiled.events) > 150  # about 50 hops: every phase of the gait is exercised
+    assert set(compiled.phase.tolist()) == {0, 1, 2}
+    assert_identical(compiled, reference)
+
+
+@pytest.mark.slow
+def test_in_place_identical(hopper: HopperModel) -> None:
+    compiled, reference = both_engines(hopper, get_scenario("in_place"), duration=8.0)
+    assert compiled.status == "completed"
+    assert_identical(compiled, reference)
+
+
+def test_drop_identical(hopper: HopperModel) -> None:
+    compiled, reference = both_engines(hopper, get_scenario("drop"), log_every=1)
+    assert compiled.status == "completed"
+    assert_identical(compiled, reference)
+
+
+@pytest.mark.parametrize(("name", "dt", "duration"), [("paper", 5e-4, 6.0), ("drop", 1e-3, 3.0)])
+def test_linearly_implicit_identical(hopper: HopperModel, name: str, dt: float, duration: float):
+    compiled, reference = both_engines(
+        hopper,
+        get_scenario(name),
+        dt=dt,
+        duration=duration,
+        log_every=1,
+        integrator="linearly_implicit_euler",
+    )
+    assert compiled.status == "completed", compiled.message
+    assert (compiled.contact_mode == 2).any()  # slip is exercised
+    assert_identical(compiled, reference)
+
+
+class PythonPD:
+    """A controller the engine does not know: it is called back in Python."""
+
+    def __init__(self) -> None:
+        self.angles = np.zeros(3)
+        self.spring_force = np.zeros(2)
+        self.spring_stiffness = 0.0
+        self.phase = 0
+
+    def reset(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
+        self.angles = q[3:6].copy()
+
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        self.phase = 1 if t > 0.05 else 0
+        self.spring_force = np.array([t, -t])
+        self.spring_stiffness = 10.0 * t
+        return 300.0 * (self.angles - q[3:6]) - 5.0 * v[3:6] + np.array([0.0, 5.0 * t, 0.0])
+
+
+def test_python_controller_identical(hopper: HopperModel) -> None:
+    q0 = np.array([0.0, 0.1, 0.0, math.pi / 6, -math.pi / 3, math.pi / 6])
+    sim = SimParams(duration=0.4, log_every=3)
+    runs = [
+        Simulator(hopper, PythonPD(), GroundParams(), sim, engine=e).run(q0)
+        for e in ("compiled", "reference")
+    ]
+    assert set(runs[0].phase.tolist()) == {0, 1}
+    np.testing.assert_array_equal(runs[0].spring_stiffness[-1], 10.0 * runs[0].t[-2])
+    assert_identical(*runs)
+
+
+class NaNAfter(JointHold):
+    def __init__(self, after: float) -> None:
+        super().__init__(kp=600.0, kd=4.0)
+        self.after = after
+
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        tau = super().compute(t, q, v)
+        return tau * math.nan if t >= self.after else tau
+
+
+@pytest.mark.parametrize(
+    ("controller", "ground", "sim", "status"),
+    [
+        (ZeroTorque, GroundParams(), SimParams(duration=1.0, log_every=7), "fell"),
+        (
+            lambda: NaNAfter(0.1234),
+            GroundParams(),
+            SimParams(duration=0.5, log_every=7),
+            "diverged",
+        ),
+        # A step far too large for the ground: the contact law pumps energy in.
+        (
+            lambda: JointHold(kp=600.0, kd=4.0),
+            GroundParams(),
+            SimParams(dt=3e-3, duration=1.0),
+            "diverged",
+        ),
+        (
+            lambda: HeldTorque(np.array([0.0, 30.0, 0.0])),
+            GroundParams(normal_stiffness=1e7),
+            SimParams(dt=1e-3, duration=1.0, log_every=5),
+            "diverged",
+        ),
+    ],
+)
+def test_stops_identical(hopper: HopperModel, controller, ground, sim, status) -> None:
+    q0 = np.array([0.0, 0.1, 0.0, math.pi / 6, -math.pi / 3, math.pi / 6])
+    runs = [
+        Simulator(hopper, controller(), ground, sim, engine=e).run(q0)
+        for e in ("compiled", "reference")
+    ]
+    assert runs[0].status == status, runs[0].message
+    assert_identical(*runs)
+    # The final state is recorded, and is finite.
+    r = runs[0]
+    assert r.t[-1] == pytest.approx(r.meta["steps"] * sim.dt)
+    assert np.isfinite(r.q).all() and np.isfinite(r.contact_force).all()
+
+
+def test_step_by_step_identical(hopper: HopperModel) -> None:
+    cfg = get_scenario("paper")
+    sims = [
+        Simulator(hopper, cfg.build_controller(hopper), cfg.ground, cfg.sim, engine=e)
+        for e in ("compiled", "reference")
+    ]
+    for s in sims:
+        s.reset(np.array(cfg.initial.q))
+    a, b = sims
+    while not (a.modes != 0).any():  # until the first touchdown
+        assert a.step() and b.step()
+    for _ in range(100):
+        assert a.step() and b.step()
+    assert a.step_index == b.step_index > 100
+    for name in ("q", "v", "a", "tau", "forces", "ground_displacement", "modes", "impulse"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name))
+
+
+def test_engine_model_is_pinocchios(hopper: HopperModel) -> None:
+    """The engine's Pinocchio model is rebuilt from the Python model's numbers exactly."""
+    d = robot_description(hopper)
+    assert d["total_mass"] == hopper.total_mass
+    assert len(d["joint_types"]) == hopper.model.njoints - 1 == 6
+    assert __import__("pinocchio").__version__ == load_engine().PINOCCHIO_VERSION
