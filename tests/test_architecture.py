@@ -39,6 +39,7 @@ ALLOWED: dict[str, set[str]] = {
     "config": {"control", "exceptions", "model", "params", "scenarios"},
     "plots": {"exceptions", "model", "results", "metrics", "zmp", "control"},
     "viz": {"exceptions", "model", "results"},
+    "stability": {"exceptions"},
 }
 HEAVY = ("matplotlib", "meshcat", "mujoco")
 
