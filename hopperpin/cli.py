@@ -491,7 +491,7 @@ def _jsonable(value: Any) -> Any:
 
 
 def _write_json(path: Path, payload: dict[str, Any]) -> Path:
-    from .results import atomic_write
+    from .files import atomic_write
 
     with atomic_write(path, "w") as handle:
         json.dump(_jsonable(payload), handle, indent=2, sort_keys=False, allow_nan=False)

@@ -22,7 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from .results import SimResult, atomic_write
+from .files import atomic_write
+from .results import SimResult
+from .zmp import point_mass_carries
 
 
 @dataclass(frozen=True)
@@ -159,15 +161,6 @@ def _travel(t: np.ndarray, x: np.ndarray) -> float:
 def _nanrange(x: np.ndarray) -> tuple[float, float]:
     x = x[np.isfinite(x)]
     return (float(x.min()), float(x.max())) if x.size else (float("nan"), float("nan"))
-
-
-def point_mass_carries(
-    result: SimResult, load_fraction: float = 0.1, gravity: float = 9.81
-) -> np.ndarray:
-    """Samples where the point mass of eq. (22) carries at least ``load_fraction`` of its
-    weight: zddot_c + g >= load_fraction g. Eq. (22) divides by zddot_c + g, so it is
-    ill-conditioned (0/0 in free fall) below that. Shape (N,) of bool."""
-    return np.asarray(result.hip_acceleration[:, 1]) + gravity >= load_fraction * gravity
 
 
 def hop_metrics(

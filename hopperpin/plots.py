@@ -23,8 +23,9 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 
 from .exceptions import MissingOptionalDependency
-from .metrics import point_mass_carries
-from .results import SimResult, atomic_write
+from .files import atomic_write
+from .results import SimResult
+from .zmp import point_mass_carries
 
 if TYPE_CHECKING:  # pragma: no cover
     from matplotlib.axes import Axes
@@ -167,7 +168,7 @@ def fig10(
     the point-mass ZMP of eq. (22). They are NaN in flight, hence the gaps.
     Eq. (22) divides by zddot_c + g, which is 0 in free fall: it is drawn where
     the point mass carries at least ``load_fraction`` of its weight
-    (:func:`hopperpin.metrics.point_mass_carries`, as the hop metrics count it).
+    (:func:`hopperpin.zmp.point_mass_carries`, as the hop metrics count it).
     The heel and toe positions bound the support.
 
     Args:

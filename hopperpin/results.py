@@ -27,9 +27,6 @@ from __future__ import annotations
 import csv
 import json
 import os
-import tempfile
-from collections.abc import Iterator
-from contextlib import contextmanager
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -37,6 +34,7 @@ from typing import Any
 import numpy as np
 
 from .exceptions import ResultsFormatError
+from .files import atomic_write, json_default
 
 #: Version of the ``.npz`` layout; bumped whenever a channel changes meaning.
 FORMAT_VERSION = 1
@@ -133,53 +131,6 @@ CHANNELS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
 
 #: Event kinds recorded in ``events``.
 EVENT_KINDS = ("touchdown", "liftoff")
-
-
-@contextmanager
-def atomic_write(path: str | os.PathLike[str], mode: str = "wb") -> Iterator[Any]:
-    """Open a temporary file beside ``path``; rename it over ``path`` only on success.
-
-    A failed or interrupted write (any exception inside the ``with`` block)
-    leaves no partial file and no temporary file behind, and an existing
-    ``path`` untouched. The new file gets the permissions a plain ``open``
-    would give it (``0o666`` less the umask; an existing file's own mode).
-    Text modes write UTF-8 with no newline translation.
-    """
-    target = Path(path)
-    target.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(dir=target.parent, prefix=f".{target.name}.", suffix=".tmp")
-    try:
-        text = {} if "b" in mode else {"newline": "", "encoding": "utf-8"}
-        with os.fdopen(fd, mode, **text) as handle:
-            yield handle
-            handle.flush()
-            os.fsync(handle.fileno())
-        os.chmod(tmp, _new_file_mode(target))
-        os.replace(tmp, target)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
-
-
-def _new_file_mode(target: Path) -> int:
-    """Permission bits for a file written at ``target`` (mkstemp makes it 0o600)."""
-    try:
-        return target.stat().st_mode & 0o7777
-    except OSError:
-        umask = os.umask(0)
-        os.umask(umask)
-        return 0o666 & ~umask
-
-
-def _json_default(obj: Any) -> Any:
-    """Let numpy scalars and arrays into the JSON ``meta``."""
-    if isinstance(obj, np.generic):
-        return obj.item()
-    if isinstance(obj, np.ndarray):
-        return obj.tolist()
-    if isinstance(obj, Path):
-        return str(obj)
-    raise TypeError(f"meta holds {type(obj).__name__} {obj!r}, which is not JSON-able")
 
 
 def _read_npz(src: Path) -> dict[str, np.ndarray]:
@@ -286,7 +237,7 @@ class SimResult:
         payload["format_version"] = np.array(FORMAT_VERSION, dtype=np.int64)
         payload["status"] = np.array(self.status)
         payload["message"] = np.array(self.message)
-        payload["meta"] = np.array(json.dumps(self.meta, sort_keys=True, default=_json_default))
+        payload["meta"] = np.array(json.dumps(self.meta, sort_keys=True, default=json_default))
         with atomic_write(target) as handle:
             np.savez_compressed(handle, **payload)
         return target

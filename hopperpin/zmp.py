@@ -19,7 +19,12 @@ where the foot bears no load:
 
 from __future__ import annotations
 
+from typing import TYPE_CHECKING
+
 import numpy as np
+
+if TYPE_CHECKING:  # pragma: no cover
+    from .results import SimResult
 
 
 def center_of_pressure(
@@ -78,3 +83,12 @@ def point_mass_zmp(
     if mask is not None:
         p = np.where(mask, p, np.nan)
     return p
+
+
+def point_mass_carries(
+    result: SimResult, load_fraction: float = 0.1, gravity: float = 9.81
+) -> np.ndarray:
+    """Samples where the point mass of eq. (22) carries at least ``load_fraction`` of its
+    weight: zddot_c + g >= load_fraction g. Eq. (22) divides by zddot_c + g, so it is
+    ill-conditioned (0/0 in free fall) below that. Shape (N,) of bool."""
+    return np.asarray(result.hip_acceleration[:, 1]) + gravity >= load_fraction * gravity

@@ -1,11 +1,13 @@
 """The package's shape: its public names, its import layers, its lazy imports.
 
-The layers (a module may import those listed for it, and nothing above it):
-the contact law is plain numpy and knows nothing of Pinocchio; controllers
-sense the robot through its kinematics and never read the simulator's ground
-state; the simulator is the one place where dynamics, contact and control
-meet; matplotlib and meshcat are imported only inside the functions that
-draw.
+The layers, lowest first (``LAYERS``): a module imports only from layers below
+its own, or from its own layer where ``ALLOWED`` says so, and the import graph
+has no cycle. Every import counts: at module level, inside functions (the lazy
+ones) and under ``TYPE_CHECKING``. Within the layers, the contact law is plain
+numpy and knows nothing of Pinocchio; controllers sense the robot through its
+kinematics and never read the simulator's ground state; the simulator is the
+one place where dynamics, contact and control meet; matplotlib and meshcat are
+imported only inside the functions that draw.
 """
 
 from __future__ import annotations
@@ -21,80 +23,278 @@ import hopperpin
 
 PACKAGE = Path(hopperpin.__file__).parent
 
-#: module -> the hopperpin modules it may import (control.* counts as "control").
+#: The layers, lowest first. ``files`` and ``exceptions`` are the foundations every
+#: layer may use; ``control.*`` and ``viz.*`` count as ``control`` and ``viz``.
+LAYERS: list[tuple[str, set[str]]] = [
+    ("foundations", {"exceptions", "files"}),
+    ("params", {"params"}),
+    ("model", {"model"}),
+    ("dynamics | contact", {"dynamics", "contact"}),
+    ("control", {"control"}),
+    ("engine", {"results", "derived", "sim", "batch", "scenarios", "config"}),
+    ("analysis", {"zmp", "metrics", "stability"}),
+    ("plots | viz", {"plots", "viz"}),
+    ("cli", {"cli"}),
+]
+LAYER_OF = {module: rank for rank, (_, modules) in enumerate(LAYERS) for module in modules}
+
+#: module -> the hopperpin modules it may import. Finer than the layers: an edge
+#: within a layer is allowed only here (the 3-D view follows the figures' colours,
+#: so viz reads them from plots, never the other way round).
 ALLOWED: dict[str, set[str]] = {
     "exceptions": set(),
+    "files": set(),
     "params": {"exceptions"},
     "model": {"exceptions"},
     "dynamics": {"model"},
     "contact": {"params"},
-    "zmp": set(),
-    "results": {"exceptions"},
     "control": {"control", "dynamics", "model", "params", "exceptions"},
+    "results": {"exceptions", "files", "plots", "metrics"},
     "derived": {"model", "params", "zmp"},
-    "metrics": {"results"},
     "sim": {"contact", "control", "exceptions", "model", "params", "results", "derived"},
     "batch": {"contact", "control", "exceptions", "model", "params", "results", "derived", "sim"},
     "scenarios": {"control", "exceptions", "model", "params", "results", "sim"},
     "config": {"control", "exceptions", "model", "params", "scenarios"},
-    "plots": {"exceptions", "model", "results", "metrics", "zmp", "control"},
-    "viz": {"exceptions", "model", "results"},
+    "zmp": {"results"},
+    "metrics": {"files", "results", "zmp"},
+    "plots": {"exceptions", "files", "model", "results", "zmp"},
+    "viz": {"viz", "exceptions", "files", "model", "results", "plots"},
+    "cli": {
+        "cli",
+        "config",
+        "exceptions",
+        "files",
+        "metrics",
+        "model",
+        "params",
+        "plots",
+        "results",
+        "scenarios",
+        "viz",
+    },
+}
+
+#: Imports that go up the layers, which are to go: listed so that none can be added
+#: unseen, and struck from here as each goes. ``SimResult.plot`` and
+#: ``SimResult.metrics`` delegate (lazily) to the layers above the engine, which
+#: closes the cycles results -> plots -> results and results -> metrics ->
+#: results; the derived channels of the engine compute both ZMPs with the
+#: functions of the analysis layer's ``zmp``.
+UPWARD: dict[tuple[str, str], str] = {
+    ("results", "plots"): "SimResult.plot delegates to plots.paper_figures",
+    ("results", "metrics"): "SimResult.metrics delegates to metrics.hop_metrics",
+    ("derived", "zmp"): "the derived channels compute zmp_cop and zmp_point_mass",
 }
 HEAVY = ("matplotlib", "meshcat", "mujoco")
 
 
 def _module_name(path: Path) -> str:
-    rel = path.relative_to(PACKAGE).with_suffix("")
-    return rel.parts[0]
+    """The layer-table name of a package file (the sub-package for control/ and viz/)."""
+    return path.relative_to(PACKAGE).with_suffix("").parts[0]
 
 
-def _internal_imports(path: Path) -> tuple[set[str], set[str]]:
-    """(hopperpin modules imported, third-party roots imported at module level)."""
-    tree = ast.parse(path.read_text(encoding="utf-8"))
-    internal: set[str] = set()
+def _dotted(path: Path) -> list[str]:
+    """The module's dotted name below hopperpin, as parts (``__init__`` dropped)."""
+    parts = list(path.relative_to(PACKAGE).with_suffix("").parts)
+    return parts[:-1] if parts[-1] == "__init__" else parts
+
+
+def _is_type_checking(test: ast.expr) -> bool:
+    return (isinstance(test, ast.Name) and test.id == "TYPE_CHECKING") or (
+        isinstance(test, ast.Attribute) and test.attr == "TYPE_CHECKING"
+    )
+
+
+class _ImportReader(ast.NodeVisitor):
+    """Every import statement of a module, and whether it runs when the module is imported."""
+
+    def __init__(self) -> None:
+        self.found: list[tuple[ast.Import | ast.ImportFrom, bool]] = []
+        self._deferred = 0
+
+    def _defer(self, node: ast.AST) -> None:
+        self._deferred += 1
+        self.generic_visit(node)
+        self._deferred -= 1
+
+    def visit_FunctionDef(self, node: ast.FunctionDef) -> None:
+        self._defer(node)
+
+    def visit_AsyncFunctionDef(self, node: ast.AsyncFunctionDef) -> None:
+        self._defer(node)
+
+    def visit_Lambda(self, node: ast.Lambda) -> None:
+        self._defer(node)
+
+    def visit_If(self, node: ast.If) -> None:
+        if not _is_type_checking(node.test):
+            self.generic_visit(node)
+            return
+        self._deferred += 1
+        for child in node.body:
+            self.visit(child)
+        self._deferred -= 1
+        for child in node.orelse:
+            self.visit(child)
+
+    def visit_Import(self, node: ast.Import) -> None:
+        self.found.append((node, self._deferred == 0))
+
+    def visit_ImportFrom(self, node: ast.ImportFrom) -> None:
+        self.found.append((node, self._deferred == 0))
+
+
+def _imports(path: Path, source: str | None = None) -> tuple[set[tuple[str, ...]], set[str]]:
+    """(hopperpin modules imported, as dotted parts below hopperpin; third-party roots
+    imported when the module is imported).
+
+    Every import statement of the file counts for the first: at module level, inside
+    functions and classes, and under ``if TYPE_CHECKING``. The second holds those that
+    run on import (not inside a function, not under ``TYPE_CHECKING``).
+    """
+    text = path.read_text(encoding="utf-8") if source is None else source
+    reader = _ImportReader()
+    reader.visit(ast.parse(text))
+    package = _dotted(path) if path.name == "__init__.py" else _dotted(path)[:-1]
+    internal: set[tuple[str, ...]] = set()
     external: set[str] = set()
-    in_package = path.parent != PACKAGE
-    for node in tree.body:
-        if isinstance(node, ast.ImportFrom):
-            if node.level == 0:
-                root = (node.module or "").split(".")[0]
-                if root == "hopperpin":
-                    internal.add((node.module or "").split(".")[1])
-                else:
-                    external.add(root)
-            else:
-                depth = node.level - (1 if in_package else 0)
-                if depth == 0 and in_package:
-                    internal.add("control")
-                elif node.module:
-                    internal.add(node.module.split(".")[0])
-                else:
-                    internal.update(alias.name for alias in node.names)
-        elif isinstance(node, ast.Import):
-            external.update(alias.name.split(".")[0] for alias in node.names)
-    return internal, external
+    for node, on_import in reader.found:
+        if isinstance(node, ast.Import):
+            for alias in node.names:
+                parts = alias.name.split(".")
+                if parts[0] == "hopperpin":
+                    internal.add(tuple(parts[1:]))
+                elif on_import:
+                    external.add(parts[0])
+            continue
+        if node.level == 0:
+            parts = (node.module or "").split(".")
+            if parts[0] != "hopperpin":
+                if on_import:
+                    external.add(parts[0])
+                continue
+            base = parts[1:]
+        else:
+            up = node.level - 1
+            base = package[: len(package) - up] + (node.module.split(".") if node.module else [])
+        if node.module is None or not base:
+            # ``from . import x``: x is a module of that package, or a name of its __init__.
+            for alias in node.names:
+                candidate = PACKAGE.joinpath(*base, alias.name)
+                is_module = candidate.with_suffix(".py").is_file() or candidate.is_dir()
+                internal.add((*base, alias.name) if is_module else tuple(base))
+        else:
+            internal.add(tuple(base))
+    return {p for p in internal if p}, external
 
 
 def _modules():
     for path in sorted(PACKAGE.rglob("*.py")):
         name = _module_name(path)
-        if name in ("__init__", "__main__", "cli"):
+        if name in ("__init__", "__main__"):
             continue
         yield name, path
 
 
+def _graph() -> dict[str, set[str]]:
+    """module -> the hopperpin modules it imports (layer-table names), over the package."""
+    graph: dict[str, set[str]] = {}
+    for name, path in _modules():
+        internal, _ = _imports(path)
+        graph.setdefault(name, set()).update(p[0] for p in internal)
+    for name in graph:
+        graph[name].discard(name)
+    return graph
+
+
+def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
+    """One cycle of ``graph`` as a list of modules, or None."""
+    state: dict[str, int] = {}
+    stack: list[str] = []
+
+    def visit(node: str) -> list[str] | None:
+        state[node] = 1
+        stack.append(node)
+        for nxt in sorted(graph.get(node, ())):
+            if state.get(nxt) == 1:
+                return [*stack[stack.index(nxt) :], nxt]
+            if nxt not in state and (found := visit(nxt)):
+                return found
+        stack.pop()
+        state[node] = 2
+        return None
+
+    for node in sorted(graph):
+        if node not in state and (found := visit(node)):
+            return found
+    return None
+
+
 @pytest.mark.parametrize(("name", "path"), list(_modules()), ids=lambda x: str(x))
 def test_layers(name: str, path: Path) -> None:
-    internal, external = _internal_imports(path)
+    internal, external = _imports(path)
     assert name in ALLOWED, f"{path}: add it to the layer table"
-    extra = internal - ALLOWED[name] - {name}
+    extra = {p[0] for p in internal} - ALLOWED[name] - {name}
     assert not extra, f"{path} imports {sorted(extra)}, outside its layer"
     heavy = external & set(HEAVY)
     assert not heavy, f"{path} imports {sorted(heavy)} at module level; import it lazily"
 
 
+def test_the_layer_table_goes_down_the_layers() -> None:
+    assert set(ALLOWED) <= set(LAYER_OF), set(ALLOWED) - set(LAYER_OF)
+    for module, allowed in ALLOWED.items():
+        for other in allowed - {module}:
+            if (module, other) in UPWARD:
+                assert LAYER_OF[other] > LAYER_OF[module], f"{module} -> {other} is not upward"
+                continue
+            assert LAYER_OF[other] <= LAYER_OF[module], (
+                f"{module} ({LAYERS[LAYER_OF[module]][0]}) may not import "
+                f"{other} ({LAYERS[LAYER_OF[other]][0]})"
+            )
+
+
+def test_upward_imports_are_the_listed_ones_and_still_there() -> None:
+    graph = _graph()
+    upward = {(a, b) for a, targets in graph.items() for b in targets if LAYER_OF[b] > LAYER_OF[a]}
+    assert upward == set(UPWARD), (
+        f"new upward imports: {sorted(upward - set(UPWARD))}; "
+        f"gone (remove them from UPWARD): {sorted(set(UPWARD) - upward)}"
+    )
+
+
+def test_no_import_cycle_but_through_the_listed_upward_imports() -> None:
+    graph = _graph()
+    assert _cycle(graph) is not None  # the detector works: UPWARD closes cycles today
+    for a, b in UPWARD:
+        graph[a].discard(b)
+    assert _cycle(graph) is None, f"import cycle: {' -> '.join(_cycle(graph) or [])}"
+
+
+def test_cycle_detector() -> None:
+    assert _cycle({"a": {"b"}, "b": {"c"}, "c": {"a"}}) == ["a", "b", "c", "a"]
+    assert _cycle({"a": {"b", "c"}, "b": {"c"}, "c": set()}) is None
+
+
+def test_imports_inside_functions_and_type_checking_blocks_are_read() -> None:
+    source = (
+        "from typing import TYPE_CHECKING\n"
+        "if TYPE_CHECKING:\n    from .results import SimResult\n    import numpy\n"
+        "def f():\n    from .plots import fig6\n    import hopperpin.viz.scene\n"
+        "    import matplotlib\n"
+        "class C:\n    import json\n    def g(self):\n        from . import metrics\n"
+        "    h = lambda: __import__('x')\n"
+    )
+    internal, external = _imports(PACKAGE / "probe.py", source)
+    assert internal == {("results",), ("plots",), ("viz", "scene"), ("metrics",)}
+    assert external == {"typing", "json"}  # matplotlib only inside f, numpy for type checking
+    nested, _ = _imports(
+        PACKAGE / "control" / "probe.py", "from ..params import X\nfrom . import base\n"
+    )
+    assert nested == {("params",), ("control", "base")}
+
+
 def test_contact_law_knows_nothing_of_pinocchio() -> None:
-    _, external = _internal_imports(PACKAGE / "contact.py")
+    _, external = _imports(PACKAGE / "contact.py")
     assert "pinocchio" not in external
 
 

@@ -16,8 +16,9 @@ from hopperpin import ConfigError, FrameNotFound, ModelError, ResultsFormatError
 from hopperpin.config import StiffnessWarning, load_config
 from hopperpin.control.base import Phase
 from hopperpin.control.passive import JointHold
+from hopperpin.files import atomic_write
 from hopperpin.model import HopperModel, default_urdf_path
-from hopperpin.results import FORMAT_VERSION, SimResult, atomic_write
+from hopperpin.results import FORMAT_VERSION, SimResult
 from hopperpin.scenarios import InitialState, get_scenario
 from hopperpin.sim import simulate
 

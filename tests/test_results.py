@@ -15,8 +15,9 @@ import pytest
 
 from hopperpin import HopperModel, ResultsFormatError
 from hopperpin.control.passive import JointHold
+from hopperpin.files import atomic_write
 from hopperpin.params import SimParams
-from hopperpin.results import CHANNELS, EVENT_DTYPE, FORMAT_VERSION, SimResult, atomic_write
+from hopperpin.results import CHANNELS, EVENT_DTYPE, FORMAT_VERSION, SimResult
 from hopperpin.sim import simulate
 
 
