@@ -87,6 +87,15 @@ UPWARD: dict[tuple[str, str], str] = {
 }
 HEAVY = ("matplotlib", "meshcat", "mujoco")
 
+#: Within the viz package, module -> the viz modules it may import: the scene knows
+#: nothing of the HTML export or the live server.
+VIZ_ALLOWED: dict[str, set[str]] = {
+    "__init__": {"scene", "html", "server"},
+    "scene": set(),
+    "html": {"scene"},
+    "server": {"scene", "html"},
+}
+
 
 def _module_name(path: Path) -> str:
     """The layer-table name of a package file (the sub-package for control/ and viz/)."""
@@ -291,6 +300,16 @@ def test_imports_inside_functions_and_type_checking_blocks_are_read() -> None:
         PACKAGE / "control" / "probe.py", "from ..params import X\nfrom . import base\n"
     )
     assert nested == {("params",), ("control", "base")}
+
+
+def test_viz_modules_keep_their_order() -> None:
+    paths = sorted((PACKAGE / "viz").glob("*.py"))
+    assert {p.stem for p in paths} == set(VIZ_ALLOWED)
+    for path in paths:
+        internal, _ = _imports(path)
+        inside = {p[1] for p in internal if p[0] == "viz" and len(p) > 1}
+        extra = inside - VIZ_ALLOWED[path.stem]
+        assert not extra, f"{path} imports viz.{sorted(extra)}"
 
 
 def test_contact_law_knows_nothing_of_pinocchio() -> None:

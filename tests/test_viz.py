@@ -180,7 +180,7 @@ def test_replay_keeps_the_viewer_open_until_ctrl_c(
         if seconds == 0.5:  # holding the viewer open
             raise KeyboardInterrupt
 
-    monkeypatch.setattr(viz.time, "sleep", nap)
+    monkeypatch.setattr(viz.server.time, "sleep", nap)
     messages: list[str] = []
     viz.replay(
         drop_result,

@@ -1,0 +1,32 @@
+"""3-D views of a run in meshcat: a live replay and a self-contained HTML file.
+
+* :mod:`hopperpin.viz.scene`: what is drawn (robot, ground, trails, force
+  arrows, ZMP marker), as :class:`HopperScene`;
+* :mod:`hopperpin.viz.html`: the offline replay, :func:`export_html`, one HTML
+  file that plays in any browser without a server;
+* :mod:`hopperpin.viz.server`: the live viewer, :func:`replay`, served on the
+  loopback interface only.
+
+meshcat is an optional dependency (``pip install 'hopperpin[viz]'``); it is
+imported only when a function of this package needs it.
+"""
+
+from __future__ import annotations
+
+from .html import SceneRecorder, export_html, notebook_view, offline_visualizer, scene_html
+from .scene import ROBOT_NODE, SCENE_ROOT, HopperScene, require_meshcat
+from .server import replay, start_viewer_server
+
+__all__ = [
+    "ROBOT_NODE",
+    "SCENE_ROOT",
+    "HopperScene",
+    "SceneRecorder",
+    "export_html",
+    "notebook_view",
+    "offline_visualizer",
+    "replay",
+    "require_meshcat",
+    "scene_html",
+    "start_viewer_server",
+]
