@@ -33,6 +33,12 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from .model import HopperModel
 
+#: Fig. 6's colour of each trajectory; the 3-D view's trails use them (the CoM is black, as
+#: the robot's body is orange).
+TRAJECTORY_COLORS = {"hip": "#1f77b4", "com": "#000000", "ankle": "#2ca02c"}
+#: Fig. 6's label of each trajectory.
+TRAJECTORY_LABELS = {"hip": "hip", "com": "CoM", "ankle": "ankle"}
+
 _TIME_FIGSIZE = (8.5, 3.6)
 _STANCE_COLOR = "0.9"
 
@@ -106,9 +112,15 @@ def _desired_speed(result: SimResult) -> float | None:
 def fig6(result: SimResult) -> Figure:
     """Fig. 6: hip, ankle and centre-of-mass trajectories in the x-z plane [m]."""
     fig, (ax,) = _figure((8.5, 3.4))
-    ax.plot(result.hip[:, 0], result.hip[:, 1], lw=1.2, label="hip")
-    ax.plot(result.com[:, 0], result.com[:, 1], lw=1.0, ls="--", label="CoM")
-    ax.plot(result.ankle[:, 0], result.ankle[:, 1], lw=1.2, label="ankle")
+    for name, style in (("hip", {"lw": 1.2}), ("com", {"lw": 1.0, "ls": "--"}), ("ankle", {})):
+        xz = getattr(result, name)
+        ax.plot(
+            xz[:, 0],
+            xz[:, 1],
+            color=TRAJECTORY_COLORS[name],
+            label=TRAJECTORY_LABELS[name],
+            **{"lw": 1.2, **style},
+        )
     ax.axhline(0.0, color="0.4", lw=0.8)
     ax.set_xlabel("x [m]")
     ax.set_ylabel("z [m]")

@@ -91,7 +91,8 @@ HEAVY = ("matplotlib", "meshcat", "mujoco")
 #: nothing of the HTML export or the live server.
 VIZ_ALLOWED: dict[str, set[str]] = {
     "__init__": {"scene", "html", "server"},
-    "scene": set(),
+    "framing": set(),
+    "scene": {"framing"},
     "html": {"scene"},
     "server": {"scene", "html"},
 }

@@ -69,9 +69,18 @@ def chromium() -> str:
     pytest.skip(message)
 
 
-def _with_hook(page: str) -> str:
+def _with_hook(page: str, seek: float | None = None) -> str:
+    """The page with the error hook, and paused at ``seek`` seconds of its animation."""
     assert "<head>" in page
-    return page.replace("<head>", "<head>\n" + _HOOK, 1)
+    page = page.replace("<head>", "<head>\n" + _HOOK, 1)
+    if seek is not None:
+        pause = (
+            "<script>window.addEventListener('load', function () {"
+            f" viewer.animator.pause(); viewer.animator.seek({seek}); viewer.set_dirty(); }});"
+            "</script>\n</body>"
+        )
+        page = page.replace("</body>", pause, 1)
+    return page
 
 
 def _screenshot(chromium: str, html: Path, png: Path, tmp: Path) -> str:
@@ -114,6 +123,12 @@ def _rgb(png: Path) -> np.ndarray:
 def drop_result() -> SimResult:
     cfg = get_scenario("drop")
     return replace(cfg, sim=replace(cfg.sim, duration=0.3)).run()
+
+
+@pytest.fixture(scope="module")
+def paper_result() -> SimResult:
+    cfg = get_scenario("paper")
+    return replace(cfg, sim=replace(cfg.sim, duration=2.3)).run()
 
 
 def test_error_hook_catches_errors(chromium: str, tmp_path: Path) -> None:
@@ -168,3 +183,32 @@ def test_exported_replay_draws_the_robot(
 
     assert orange(robot) > 0.01
     assert orange(empty) < 1e-4
+
+
+def test_the_view_fills_every_third_of_the_frame(
+    chromium: str, paper_result: SimResult, tmp_path: Path
+) -> None:
+    """In a stance of the fourth hop (t = 2.1 s), what hopperpin draws over the ground
+    (robot, trails, arrows, markers) shows in each third of the frame, across and down,
+    and the legend is there; the reference is the same page with those hidden."""
+    exported = viz.export_html(paper_result, tmp_path / "animation.html")
+    page = tmp_path / "page.html"
+    page.write_text(_with_hook(exported.read_text(encoding="utf-8"), seek=2.1))
+
+    vis = viz.offline_visualizer()
+    scene = viz.HopperScene(vis, paper_result)
+    vis.window.overlay = viz.html.legend_html(scene.legend(), title="hopperpin: paper")
+    for part in ("robot", "trails", "forces", "contacts", "zmp"):
+        vis[f"{viz.SCENE_ROOT}/{part}"].set_property("visible", False)
+    vis.set_animation(scene.record(30), play=True)
+    reference = tmp_path / "reference.html"
+    reference.write_text(_with_hook(vis.static_html(), seek=2.1))
+
+    assert _problems(_screenshot(chromium, page, tmp_path / "page.png", tmp_path)) == []
+    _screenshot(chromium, reference, tmp_path / "reference.png", tmp_path)
+    drawn = np.abs(_rgb(tmp_path / "page.png") - _rgb(tmp_path / "reference.png")).max(axis=2) > 40
+    rows = np.array_split(drawn, 3, axis=0)
+    cols = np.array_split(drawn, 3, axis=1)
+    shares = [float(part.mean()) for part in (*rows, *cols)]
+    assert min(shares) > 0.004, shares
+    assert drawn.mean() > 0.08, drawn.mean()

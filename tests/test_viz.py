@@ -30,13 +30,31 @@ def drop_result(tmp_path_factory: pytest.TempPathFactory) -> SimResult:
     return SimResult.load(path)
 
 
+@pytest.fixture(scope="module")
+def paper_result() -> SimResult:
+    """The paper's run for 2.3 s: the drop, then four hops forward."""
+    cfg = get_scenario("paper")
+    return replace(cfg, sim=replace(cfg.sim, duration=2.3)).run()
+
+
 @pytest.fixture
 def scene(drop_result: SimResult, hopper: HopperModel) -> viz.HopperScene:
     return viz.HopperScene(viz.offline_visualizer(), drop_result, hopper)
 
 
+@pytest.fixture(scope="module")
+def paper_scene(paper_result: SimResult) -> viz.HopperScene:
+    return viz.HopperScene(viz.offline_visualizer(), paper_result)
+
+
 def _commands(vis: object) -> list[dict]:
     return [umsgpack.unpackb(c) for c in vis.window.commands()]  # type: ignore[attr-defined]
+
+
+def _line_points(command: dict) -> np.ndarray:
+    """The points of a meshcat Line in a set_object command, shape (n, 3)."""
+    packed = command["object"]["geometries"][0]["data"]["attributes"]["position"]["array"]
+    return np.frombuffer(packed.data, dtype=np.float32).reshape(-1, 3)
 
 
 def test_scene_draws_robot_ground_markers_and_trails(scene: viz.HopperScene) -> None:
@@ -55,10 +73,15 @@ def test_scene_draws_robot_ground_markers_and_trails(scene: viz.HopperScene) -> 
     for part in (
         "ground",
         "zmp",
-        "trails/com",
         "trails/hip",
+        "trails/com",
+        "trails/ankle",
+        "contacts/heel",
+        "contacts/toe",
         "forces/heel/shaft",
+        "forces/heel/head",
         "forces/toe/shaft",
+        "forces/toe/head",
     ):
         assert f"/meshcat/{viz.SCENE_ROOT}/{part}" in objects
     kinds = {
@@ -83,10 +106,15 @@ def test_robot_poses_are_pinocchio_placements(
         T, scale = poses[f"{viz.ROBOT_NODE}/visuals/{obj.name}"]
         assert scale is None
         np.testing.assert_allclose(T, gdata.oMg[i].homogeneous, atol=1e-12)
-    # The view follows the hip.
-    pin.framesForwardKinematics(hopper.model, data, drop_result.q[k])
-    T_root, _ = poses[viz.SCENE_ROOT]
-    assert T_root[0, 3] == pytest.approx(-data.oMf[hopper.hip_frame].translation[0])
+    # The scene root shifts and scales the world uniformly.
+    T_root, zoom = poses[viz.SCENE_ROOT]
+    np.testing.assert_array_equal(T_root[:3, :3], np.eye(3))
+    assert zoom[0] == zoom[1] == zoom[2] > 0
+
+
+def _matrix(pose: tuple[np.ndarray, tuple[float, float, float] | None]) -> np.ndarray:
+    T, scale = pose
+    return T if scale is None else T @ np.diag([*scale, 1.0])
 
 
 def test_force_arrows_and_zmp_marker(
@@ -96,11 +124,23 @@ def test_force_arrows_and_zmp_marker(
     k = int(np.argmax(fz.sum(axis=1)))
     poses = scene.poses(k)
     for i, point in enumerate(("heel", "toe")):
-        T, scale = poses[f"{viz.SCENE_ROOT}/forces/{point}"]
+        base = f"{viz.SCENE_ROOT}/forces/{point}"
+        T, scale = poses[base]
+        assert scale == (1.0, 1.0, 1.0)
         f = drop_result.contact_force[k, i]
-        assert scale[1] == pytest.approx(math.hypot(*f) * scene.force_scale)
         direction = T[:3, 1]  # the arrow runs along the node's y axis
         np.testing.assert_allclose(direction[[0, 2]], f / np.hypot(*f), atol=1e-9)
+        length = math.hypot(*f) * scene.force_scale
+        shaft, shaft_scale = poses[f"{base}/shaft"]
+        assert shaft_scale == (1.0, pytest.approx(length), 1.0)
+        assert shaft[1, 3] == pytest.approx(0.5 * length)  # the unit shaft is centred
+        head, head_scale = poses[f"{base}/head"]
+        assert head_scale is None
+        assert head[1, 3] == pytest.approx(length + 0.5 * viz.scene.ARROW_HEAD_LENGTH)
+        # The arrow starts at the contact point's marker.
+        marker, _ = poses[f"{viz.SCENE_ROOT}/contacts/{point}"]
+        np.testing.assert_allclose(marker[:3, 3], T[:3, 3])
+        np.testing.assert_allclose(marker[[0, 2], 3], drop_result.contact_points[k, i], atol=1e-9)
     T, scale = poses[f"{viz.SCENE_ROOT}/zmp"]
     assert scale == (1.0, 1.0, 1.0)
     assert T[0, 3] == pytest.approx(drop_result.zmp_cop[k])
@@ -108,6 +148,191 @@ def test_force_arrows_and_zmp_marker(
     poses = scene.poses(0)
     assert max(poses[f"{viz.SCENE_ROOT}/zmp"][1]) < 1e-3
     assert max(poses[f"{viz.SCENE_ROOT}/forces/heel"][1]) < 1e-3
+
+
+def test_arrow_heads_have_one_size_whatever_the_force(
+    paper_scene: viz.HopperScene, paper_result: SimResult
+) -> None:
+    """Only the shaft stretches: the head's matrix, within its arrow, is the same rigid
+    motion along the shaft at every force, and the head is never scaled (no cap)."""
+    norms = np.hypot(paper_result.contact_force[..., 0], paper_result.contact_force[..., 1])
+    shown = np.flatnonzero(norms[:, 1] >= viz.scene.MIN_FORCE)
+    weak, strong = shown[np.argmin(norms[shown, 1])], shown[np.argmax(norms[shown, 1])]
+    assert norms[strong, 1] > 20 * norms[weak, 1]
+    base = f"{viz.SCENE_ROOT}/forces/toe"
+    heads = []
+    for k in (weak, strong):
+        poses = paper_scene.poses(int(k))
+        head = _matrix(poses[base]) @ _matrix(poses[f"{base}/head"])
+        # The head's own axes keep unit length: it is moved and turned, never scaled.
+        np.testing.assert_allclose(np.linalg.svd(head[:3, :3])[1], 1.0, atol=1e-12)
+        heads.append(head)
+        shaft = _matrix(poses[base]) @ _matrix(poses[f"{base}/shaft"])
+        # The shaft is stretched along the force to |f| times the scale.
+        assert np.linalg.norm(shaft[:3, 1]) == pytest.approx(norms[k, 1] * paper_scene.force_scale)
+    assert np.linalg.norm(heads[0][:3, 3] - heads[1][:3, 3]) > 0.1  # the heads did move
+    # Below MIN_FORCE the whole arrow is hidden, not drawn as a lone head.
+    forces = paper_result.contact_force.copy()
+    forces[strong, 1] = (0.3, 0.8 * viz.scene.MIN_FORCE)
+    weakened = SimResult(
+        paper_result.status,
+        paper_result.message,
+        {**paper_result.arrays, "contact_force": forces},
+        paper_result.events,
+        paper_result.meta,
+    )
+    poses = viz.HopperScene(viz.offline_visualizer(), weakened).poses(int(strong))
+    assert max(poses[base][1]) < 1e-3
+    assert poses[f"{viz.SCENE_ROOT}/forces/heel"][1] == (1.0, 1.0, 1.0)
+
+
+def test_trail_shows_the_past_only(paper_scene: viz.HopperScene, paper_result: SimResult) -> None:
+    n = len(paper_result)
+    for name in viz.scene.TRAILS:
+        channel = getattr(paper_result, name)
+        for k in (0, 1, n // 3, n // 2, n - 1):
+            samples, xyz = paper_scene.trail(name, k)
+            assert samples.max() == k  # up to the robot, not beyond
+            assert np.all(np.diff(samples) > 0)
+            np.testing.assert_array_equal(xyz[[0, 2]], channel[samples].T)
+    # The live view draws what trail() gives.
+    vis = paper_scene.viewer
+    k = n // 2
+    paper_scene.show(k)
+    last = [
+        c for c in _commands(vis) if c["type"] == "set_object" and c["path"].endswith("/trails/hip")
+    ][-1]
+    drawn = _line_points(last)
+    samples, xyz = paper_scene.trail("hip", k)
+    np.testing.assert_allclose(drawn, xyz.T.astype(np.float32))
+    assert drawn[:, 0].max() <= paper_result.hip[: k + 1, 0].max() + 1e-6
+
+
+def test_recorded_trails_draw_up_to_each_frame(paper_result: SimResult) -> None:
+    vis = viz.offline_visualizer()
+    scene = viz.HopperScene(vis, paper_result)
+    anim = scene.record(fps=30)
+    frames = scene.sample_indices(30)
+    lowered = {a["path"]: a["clip"] for a in anim.lower()}
+    objects = {
+        c["path"]: c for c in _commands(vis) if c["type"] == "set_object" and "trails" in c["path"]
+    }
+    for name in viz.scene.TRAILS:
+        path = f"/meshcat/{viz.SCENE_ROOT}/trails/{name}"
+        points = _line_points(objects[path])
+        samples = scene.recorded_trails[name]
+        channel = getattr(paper_result, name)
+        np.testing.assert_array_equal(points[:, [0, 2]], channel[samples].astype(np.float32))
+        (track,) = lowered[f"{path}/<object>"]["tracks"]
+        assert track["name"] == "." + viz.scene.TRAIL_COUNT_PROPERTY
+        counts = [key["value"] for key in track["keys"]]
+        assert [key["time"] for key in track["keys"]] == list(range(len(frames)))
+        for f, k in enumerate(frames):
+            # Frame f draws the points of the samples up to k, the last of them k itself.
+            assert samples[counts[f] - 1] == k
+            assert counts[f] == len(samples) or samples[counts[f]] > k
+        assert counts == sorted(counts) and counts[-1] == len(points)
+
+
+def test_trail_colours_are_fig6s(paper_scene: viz.HopperScene, paper_result: SimResult) -> None:
+    pytest.importorskip("matplotlib")
+    from matplotlib.colors import to_hex
+
+    from hopperpin.plots import fig6
+
+    fig = fig6(paper_result)
+    fig6_colors = {line.get_label(): to_hex(line.get_color()) for line in fig.axes[0].get_lines()}
+    materials = {
+        c["path"].rsplit("/", 1)[1]: c["object"]["materials"][0]["color"]
+        for c in _commands(paper_scene.viewer)
+        if c["type"] == "set_object" and "/trails/" in c["path"]
+    }
+    labels = {"hip": "hip", "com": "CoM", "ankle": "ankle"}
+    assert set(materials) == set(labels)
+    for name, label in labels.items():
+        assert f"#{materials[name]:06x}" == fig6_colors[label], name
+
+
+def test_every_animated_node_is_keyed_in_every_frame(paper_result: SimResult) -> None:
+    scene = viz.HopperScene(viz.offline_visualizer(), paper_result)
+    anim = scene.record(fps=20)
+    n_frames = len(scene.sample_indices(20))
+    for path, clip in anim.clips.items():
+        for track in clip.tracks.values():
+            assert track.frames == list(range(n_frames)), (path.lower(), track.name)
+        names = set(clip.tracks)
+        if path.lower().endswith("/head"):
+            assert "scale" not in names  # a head is never scaled
+
+
+def _project(points: np.ndarray, aspect: float) -> np.ndarray:
+    """Normalised device coordinates (x, y) of scene points seen by the view's camera."""
+    s = viz.framing
+    e, d = s.CAMERA_ELEVATION, s.CAMERA_DISTANCE
+    camera = np.array([0.0, -d * math.cos(e), d * math.sin(e)])  # world frame
+    forward = -camera / np.linalg.norm(camera)
+    right = np.array([1.0, 0.0, 0.0])
+    up = np.cross(right, forward)
+    rel = points - camera
+    depth = rel @ forward
+    half = math.tan(math.radians(s.CAMERA_FOV) / 2)
+    return np.stack([(rel @ right) / (depth * half * aspect), (rel @ up) / (depth * half)], axis=1)
+
+
+def test_the_view_frames_the_robot(paper_scene: viz.HopperScene, paper_result: SimResult) -> None:
+    """At every frame the whole robot is in a 4:3 view and the ground line in its bottom
+    third; from the first landing's crouch on (0.6 s), the robot's top is in the top third."""
+    gmodel = paper_scene.visual_model
+    corners = {}
+    for obj in gmodel.geometryObjects:
+        half = getattr(obj.geometry, "halfSide", None)
+        if half is not None:
+            signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+            corners[obj.name] = signs * np.asarray(half)
+    assert {"body_0", "foot_0"} <= set(corners)
+    tops = []
+    for k in paper_scene.sample_indices(10):
+        poses = paper_scene.poses(int(k))
+        root = _matrix(poses[viz.SCENE_ROOT])
+        world = [
+            (poses[f"{viz.ROBOT_NODE}/visuals/{name}"][0] @ np.c_[c, np.ones(8)].T)[:3].T
+            for name, c in corners.items()
+        ]
+        pts = np.vstack(world)
+        ndc = _project((root @ np.c_[pts, np.ones(len(pts))].T)[:3].T, 4 / 3)
+        assert np.all(np.abs(ndc) < 1.0), paper_result.t[k]
+        ground = root @ np.array([paper_result.hip[k, 0], 0.0, 0.0, 1.0])
+        assert _project(ground[None, :3], 4 / 3)[0, 1] < -1 / 3, paper_result.t[k]
+        tops.append((paper_result.t[k], ndc[:, 1].max()))
+    assert all(top > 1 / 3 for t, top in tops if t >= 0.6), tops
+
+
+def test_the_hip_sits_ahead_of_the_centre_when_moving(
+    paper_scene: viz.HopperScene, paper_result: SimResult
+) -> None:
+    k0, k = 0, len(paper_result) - 1
+    for j, ahead in ((k0, False), (k, True)):
+        poses = paper_scene.poses(j)
+        root = _matrix(poses[viz.SCENE_ROOT])
+        hip = root @ np.array([paper_result.hip[j, 0], 0.0, paper_result.hip[j, 1], 1.0])
+        x = _project(hip[None, :3], 4 / 3)[0, 0]
+        assert (x > 0.15) if ahead else (abs(x) < 1e-9), (j, x)
+
+
+def test_legend_in_the_html(paper_result: SimResult, tmp_path: Path) -> None:
+    path = viz.export_html(paper_result, tmp_path / "animation.html", fps=10)
+    page = path.read_text()
+    assert f'<div id="{viz.html.LEGEND_ID}"' in page
+    legend = page.split(f'<div id="{viz.html.LEGEND_ID}"', 1)[1].split("<script>", 1)[0]
+    entries = viz.scene.legend_entries(viz.scene.hopper_for(paper_result))
+    assert len(entries) == 6
+    for entry in entries:
+        assert entry.label in legend
+        assert f'data-color="{entry.color}"' in legend
+    # The legend's colours are those drawn.
+    from hopperpin.plots import TRAJECTORY_COLORS
+
+    assert [e.color for e in entries[:3]] == [TRAJECTORY_COLORS[n] for n in ("hip", "com", "ankle")]
 
 
 def test_sample_indices(scene: viz.HopperScene, drop_result: SimResult) -> None:

@@ -1,7 +1,9 @@
 """3-D views of a run in meshcat: a live replay and a self-contained HTML file.
 
 * :mod:`hopperpin.viz.scene`: what is drawn (robot, ground, trails, force
-  arrows, ZMP marker), as :class:`HopperScene`;
+  arrows, markers), as :class:`HopperScene`, and its legend;
+* :mod:`hopperpin.viz.framing`: where the camera looks, so that the robot and
+  its path fill the frame;
 * :mod:`hopperpin.viz.html`: the offline replay, :func:`export_html`, one HTML
   file that plays in any browser without a server;
 * :mod:`hopperpin.viz.server`: the live viewer, :func:`replay`, served on the

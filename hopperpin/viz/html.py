@@ -2,21 +2,24 @@
 
 :func:`export_html` records the run as a meshcat animation and writes a single
 HTML file that plays offline, with meshcat's own play, pause, reset and speed
-controls (the "Animations" folder of the control panel). No server is started
-and no port is opened: :class:`SceneRecorder` keeps the scene in memory.
+controls (the "Animations" folder of the control panel), and a legend of what
+is drawn (:func:`legend_html`, which the live viewer shows too). No server is
+started and no port is opened: :class:`SceneRecorder` keeps the scene in memory.
 """
 
 from __future__ import annotations
 
 import base64
+import html
 import os
+from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
 from ..files import atomic_write
 from ..model import HopperModel
 from ..results import SimResult
-from .scene import HopperScene, require_meshcat
+from .scene import HopperScene, LegendEntry, require_meshcat
 
 
 class SceneRecorder:
@@ -30,9 +33,13 @@ class SceneRecorder:
     animation last, so that it binds to the objects it moves.
 
     Use it as ``meshcat.Visualizer(window=SceneRecorder())``.
+
+    Args:
+        title: The page's title.
+        overlay: HTML drawn over the view (the legend), or empty.
     """
 
-    def __init__(self, title: str = "hopperpin") -> None:
+    def __init__(self, title: str = "hopperpin", overlay: str = "") -> None:
         require_meshcat()
         from meshcat.servers.tree import SceneTree
 
@@ -40,6 +47,7 @@ class SceneRecorder:
         self.tree = SceneTree()
         self.animation: bytes | None = None
         self.title = title
+        self.overlay = overlay
         self.zmq_url = None
         self.web_url = None
         self.server_proc = None
@@ -100,7 +108,12 @@ class SceneRecorder:
             f'viewer.handle_command_bytearray(_b64("{base64.b64encode(c).decode("ascii")}"));'
             for c in self.commands()
         )
-        return _HTML_TEMPLATE.format(title=self.title, viewer_js=viewer_js, commands=calls)
+        return _HTML_TEMPLATE.format(
+            title=html.escape(self.title),
+            viewer_js=viewer_js,
+            commands=calls,
+            overlay=self.overlay,
+        )
 
     def connect_zmq(self) -> None:
         """No connection to make."""
@@ -121,6 +134,7 @@ body {{ margin: 0; }}
 </head>
 <body>
 <div id="meshcat-pane"></div>
+{overlay}
 <script>
 {viewer_js}
 </script>
@@ -139,10 +153,59 @@ var viewer = new MeshCat.Viewer(document.getElementById("meshcat-pane"));
 """
 
 
-def offline_visualizer(title: str = "hopperpin") -> Any:
-    """A :class:`meshcat.Visualizer` on a :class:`SceneRecorder` (no server)."""
+def offline_visualizer(title: str = "hopperpin", overlay: str = "") -> Any:
+    """A :class:`meshcat.Visualizer` on a :class:`SceneRecorder` (no server).
+
+    Args:
+        title: The page's title.
+        overlay: HTML drawn over the view (the legend), or empty.
+    """
     meshcat = require_meshcat()
-    return meshcat.Visualizer(window=SceneRecorder(title))
+    return meshcat.Visualizer(window=SceneRecorder(title, overlay))
+
+
+#: The legend's id in the page.
+LEGEND_ID = "hopperpin-legend"
+
+_LEGEND_STYLE = (
+    "position: absolute; top: 10px; left: 10px; z-index: 10; pointer-events: none;"
+    " background: rgba(255, 255, 255, 0.88); border-radius: 6px; padding: 8px 12px;"
+    " font: 13px/1.5 system-ui, -apple-system, 'Segoe UI', Helvetica, Arial, sans-serif;"
+    " color: #222; box-shadow: 0 1px 4px rgba(0, 0, 0, 0.25)"
+)
+
+
+def _symbol(entry: LegendEntry) -> str:
+    color = html.escape(entry.color, quote=True)
+    box = "display: inline-block; vertical-align: middle; margin-right: 8px;"
+    if entry.symbol == "line":
+        return f'<span style="{box} width: 24px; border-top: 3px solid {color}"></span>'
+    if entry.symbol == "arrow":
+        return (
+            f'<span style="{box} width: 24px; text-align: center; color: {color};'
+            f' font-weight: bold; font-size: 16px; line-height: 1">&#x2191;</span>'
+        )
+    return (
+        f'<span style="{box} width: 24px; text-align: center"><span style="display:'
+        f" inline-block; width: 11px; height: 11px; border-radius: 50%;"
+        f' background: {color}"></span></span>'
+    )
+
+
+def legend_html(entries: Sequence[LegendEntry], title: str = "") -> str:
+    """The legend as an HTML block drawn over the top left corner of the view.
+
+    Args:
+        entries: What to list (:func:`hopperpin.viz.scene.legend_entries`).
+        title: A first line in bold (e.g. the scenario), or empty.
+    """
+    rows = [f"<div><b>{html.escape(title)}</b></div>"] if title else []
+    rows += [
+        f'<div data-color="{html.escape(e.color, quote=True)}">{_symbol(e)}'
+        f"{html.escape(e.label)}</div>"
+        for e in entries
+    ]
+    return f'<div id="{LEGEND_ID}" style="{_LEGEND_STYLE}">{"".join(rows)}</div>'
 
 
 def scene_html(
@@ -162,8 +225,10 @@ def scene_html(
         force_scale: Contact-force arrow length per newton [m/N].
         autoplay: Start playing when the page opens.
     """
-    vis = offline_visualizer(title=f"hopperpin: {result.meta.get('scenario', 'run')}")
+    name = str(result.meta.get("scenario", "run"))
+    vis = offline_visualizer(title=f"hopperpin: {name}")
     scene = HopperScene(vis, result, hopper, force_scale=force_scale)
+    vis.window.overlay = legend_html(scene.legend(), title=f"hopperpin: {name}")
     vis.set_animation(scene.record(fps), play=autoplay, repetitions=1)
     return vis.static_html()
 
@@ -210,13 +275,11 @@ def notebook_view(
     The page is embedded with an iframe's ``srcdoc``, so it needs no server
     and stays in the saved notebook.
     """
-    import html as _html
-
     from IPython.display import HTML
 
     page = scene_html(result, hopper, fps)
     return HTML(
         f'<div style="width: 100%; height: {int(height)}px">'
-        f'<iframe srcdoc="{_html.escape(page, quote=True)}" '
+        f'<iframe srcdoc="{html.escape(page, quote=True)}" '
         'style="width: 100%; height: 100%; border: none"></iframe></div>'
     )

@@ -1,18 +1,26 @@
-"""What the 3-D view draws: the robot, the ground, the trails and the markers.
+"""What the 3-D view draws: the robot, the ground, the trails, the force arrows, the ZMP.
 
 The robot is drawn from the URDF's visual elements (boxes, cylinders and
 spheres) through Pinocchio's :class:`~pinocchio.visualize.MeshcatVisualizer`,
 together with
 
 * the ground, with a tick every half metre so that forward motion shows;
-* an arrow for the contact force at the heel and at the toe;
+* the trails of the hip, the centre of mass and the ankle, in Fig. 6's colours
+  (:data:`hopperpin.plots.TRAJECTORY_COLORS`); each shows the path up to the
+  sample on display, never beyond it, and is drawn over the robot;
+* a marker at the heel and at the toe (the contact points H1 and H2), and an
+  arrow from each for its contact force: the shaft ``force_scale`` long per
+  newton, the head of one fixed size (hidden below ``MIN_FORCE``);
 * a marker at the zero moment point (the centre of pressure of the contact
-  forces; hidden in flight);
-* the trails of the centre of mass and of the hip.
+  forces; hidden in flight).
 
-The view follows the robot: the whole scene is shifted so that the hip stays
-in front of the camera, which leaves meshcat's mouse controls (orbit, pan,
-zoom) centred on the robot.
+:func:`legend_entries` lists what is drawn, with its colour, for the legend
+of the HTML replay and of the live viewer.
+
+The view frames the robot (:mod:`hopperpin.viz.framing`): the camera stays
+put, looking at the scene's origin, and the whole scene is shifted and scaled
+so that the ground, the robot and its recent path fill the frame. This leaves
+meshcat's mouse controls (orbit, pan, zoom) centred on the robot.
 
 :class:`HopperScene` draws into any :class:`meshcat.Visualizer`, live
 (:mod:`hopperpin.viz.server`) or offline (:mod:`hopperpin.viz.html`).
@@ -21,6 +29,7 @@ zoom) centred on the robot.
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
@@ -29,23 +38,45 @@ import pinocchio as pin
 
 from ..exceptions import MissingOptionalDependency
 from ..model import HopperModel, load_model
+from ..plots import TRAJECTORY_COLORS, TRAJECTORY_LABELS
 from ..results import SimResult
+from .framing import CAMERA_DISTANCE, CAMERA_ELEVATION, CAMERA_FOV, Framing
 
+#: Name of the scene's root node in meshcat; everything hopperpin draws is below it.
 SCENE_ROOT = "hopperpin"
 #: Where the robot's visual geometry goes (Pinocchio adds ``/visuals/<name>``).
 ROBOT_NODE = f"{SCENE_ROOT}/robot"
+#: The trails, in Fig. 6's order: result channel -> its (x, z) positions.
+TRAILS = ("hip", "com", "ankle")
 
-_FORCE_COLOR = 0x2CA02C
-_ZMP_COLOR = 0xD62728
-_COM_TRAIL_COLOR = 0x1F77B4
-_HIP_TRAIL_COLOR = 0xFF7F0E
+#: Colour of the contact-force arrows (matplotlib's tab:purple).
+FORCE_COLOR = "#9467bd"
+#: Colour of the ZMP marker (matplotlib's tab:cyan).
+ZMP_COLOR = "#17becf"
+#: Below this contact force the arrow is hidden [N].
+MIN_FORCE = 1.0
+#: Arrow head: length and base radius [m]; the same for every force.
+ARROW_HEAD_LENGTH = 0.05
+ARROW_HEAD_RADIUS = 0.022
+#: Radius of an arrow's shaft [m].
+ARROW_SHAFT_RADIUS = 0.01
+#: Radius of the ZMP marker [m].
+ZMP_RADIUS = 0.028
+#: Radius of the heel and toe markers [m].
+CONTACT_MARKER_RADIUS = 0.019
+#: At most this many points per trail (a longer run is thinned evenly).
+TRAIL_POINTS = 3000
+#: The property of a trail's line that a recorded animation keys: how many of its
+#: points are drawn (three.js's ``BufferGeometry.drawRange.count``).
+TRAIL_COUNT_PROPERTY = "geometry[drawRange].count"
+
 _GROUND_COLOR = 0xBDBDBD
 _TICK_COLOR = 0x606060
 _HIDDEN_SCALE = (1e-4, 1e-4, 1e-4)
-#: Depth (world y) at which markers are drawn: in front of the robot, seen from the camera.
+#: Depth (world y) at which the markers and arrows are drawn: in front of the foot.
 _MARKER_Y = -0.06
-#: Height of the view's centre above the ground [m].
-_VIEW_HEIGHT = 0.35
+#: Depth of the trails: the robot's plane (they are drawn over everything).
+_TRAIL_Y = 0.0
 
 
 def require_meshcat() -> Any:
@@ -59,7 +90,7 @@ def require_meshcat() -> Any:
     return meshcat
 
 
-def _hopper_for(result: SimResult) -> HopperModel:
+def hopper_for(result: SimResult) -> HopperModel:
     """The model a result was computed with, if its URDF is still there, else the shipped one."""
     urdf = result.meta.get("urdf")
     if urdf and Path(urdf).is_file():
@@ -67,16 +98,72 @@ def _hopper_for(result: SimResult) -> HopperModel:
     return load_model()
 
 
+@dataclass(frozen=True)
+class LegendEntry:
+    """One line of the view's legend.
+
+    Attributes:
+        label: What the symbol stands for.
+        color: Its colour, as ``#rrggbb``.
+        symbol: ``"line"`` (a trail), ``"arrow"`` or ``"dot"`` (a marker).
+    """
+
+    label: str
+    color: str
+    symbol: str
+
+
+def legend_entries(hopper: HopperModel, force_scale: float = 1.0e-3) -> list[LegendEntry]:
+    """What the view draws besides the robot's links, with the colours it uses.
+
+    Args:
+        hopper: The robot model (for the colour of its heel and toe markers).
+        force_scale: Length of a contact-force arrow's shaft per newton [m/N].
+    """
+    entries = [
+        LegendEntry(f"{TRAJECTORY_LABELS[name]} path", TRAJECTORY_COLORS[name], "line")
+        for name in TRAILS
+    ]
+    entries += [
+        LegendEntry(f"contact force ({force_scale * 1e3:g} mm per N)", FORCE_COLOR, "arrow"),
+        LegendEntry("ZMP (centre of pressure)", ZMP_COLOR, "dot"),
+        LegendEntry("heel and toe (H1, H2)", contact_marker_color(hopper), "dot"),
+    ]
+    return entries
+
+
+def contact_marker_color(hopper: HopperModel) -> str:
+    """The colour the URDF gives the heel's visual marker, as ``#rrggbb``."""
+    visual = pin.buildGeomFromUrdf(hopper.model, str(hopper.urdf_path), pin.GeometryType.VISUAL)
+    heel = [g for g in visual.geometryObjects if g.parentFrame == hopper.heel_frame]
+    return _hex(heel[0].meshColor[:3]) if heel else "#d62728"
+
+
+def _hex(rgb: Any) -> str:
+    return "#" + "".join(f"{round(255 * float(c)):02x}" for c in rgb)
+
+
+def _color(hex_color: str) -> int:
+    return int(hex_color.lstrip("#"), 16)
+
+
+def _translation(x: float, y: float, z: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = (x, y, z)
+    return T
+
+
 class HopperScene:
-    """The hopper, its ground and its markers in a meshcat viewer, for one run.
+    """The hopper, its ground, its trails and its markers in a meshcat viewer, for one run.
 
     Args:
         viewer: A :class:`meshcat.Visualizer` (live or offline).
         result: The run to show.
         hopper: Its robot model; by default the URDF recorded in the results
             (or the shipped one if that file is gone).
-        force_scale: Length of a contact-force arrow per newton [m/N].
-        follow: Keep the hip in view by shifting the scene with it.
+        force_scale: Length of a contact-force arrow's shaft per newton [m/N].
+        follow: Frame the robot (shift and scale the scene with it); if False
+            the scene stays where the world puts it.
     """
 
     def __init__(
@@ -95,7 +182,7 @@ class HopperScene:
             raise ValueError("the results hold no samples")
         self.viewer = viewer
         self.result = result
-        self.hopper = hopper or _hopper_for(result)
+        self.hopper = hopper or hopper_for(result)
         self.force_scale = float(force_scale)
         self.follow = follow
         model = self.hopper.model
@@ -112,8 +199,17 @@ class HopperScene:
             self._pin_viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)
             for obj in self.visual_model.geometryObjects
         ]
+        self._contact_color = contact_marker_color(self.hopper)
+        self._framing = Framing(result)
+        self._trail_base = {name: self._thinned(name) for name in TRAILS}
+        self._trail_shown: dict[str, int] = {}
+        self.recorded_trails: dict[str, np.ndarray] = {}
         self._last_zmp = float(result.ankle[0, 0])
         self._draw()
+
+    def legend(self) -> list[LegendEntry]:
+        """The legend of this scene (see :func:`legend_entries`)."""
+        return legend_entries(self.hopper, self.force_scale)
 
     # ------------------------------------------------------------------ static parts
     def _draw(self) -> None:
@@ -125,15 +221,23 @@ class HopperScene:
             vis[name].set_property("visible", False)
         vis["/Background"].set_property("top_color", [0.97, 0.97, 1.0])
         vis["/Background"].set_property("bottom_color", [0.72, 0.76, 0.82])
-        # Camera: in front of the robot (negative world y), slightly above; the
-        # camera node's frame is three.js's y-up one: world (x, y, z) -> (x, z, -y).
-        vis["/Cameras/default/rotated/<object>"].set_property("position", [0.0, 0.45, 1.7])
+        # The camera node's frame is three.js's y-up one: world (x, y, z) -> (x, z, -y).
+        camera = vis["/Cameras/default/rotated/<object>"]
+        camera.set_property("fov", CAMERA_FOV)
+        camera.set_property(
+            "position",
+            [
+                0.0,
+                CAMERA_DISTANCE * math.sin(CAMERA_ELEVATION),
+                CAMERA_DISTANCE * math.cos(CAMERA_ELEVATION),
+            ],
+        )
 
         # Ground and ticks.
         xs = np.concatenate([r.hip[:, 0], r.ankle[:, 0]])
         xs = xs[np.isfinite(xs)]
-        x_lo = math.floor(float(xs.min()) if xs.size else 0.0) - 2.0
-        x_hi = math.ceil(float(xs.max()) if xs.size else 0.0) + 2.0
+        x_lo = math.floor(float(xs.min()) if xs.size else 0.0) - 3.0
+        x_hi = math.ceil(float(xs.max()) if xs.size else 0.0) + 3.0
         ground = vis[f"{SCENE_ROOT}/ground"]
         ground.set_object(
             mg.Box([x_hi - x_lo, 0.8, 0.02]), mg.MeshLambertMaterial(color=_GROUND_COLOR)
@@ -147,43 +251,79 @@ class HopperScene:
             node.set_object(tick_geometry, tick_material)
             node.set_transform(_translation(float(x), 0.0, 0.0))
 
-        # Trails.
-        for name, points, color in (
-            ("com", r.com, _COM_TRAIL_COLOR),
-            ("hip", r.hip, _HIP_TRAIL_COLOR),
-        ):
-            pts = points[np.all(np.isfinite(points), axis=1)]
-            if len(pts) < 2:
-                continue
-            stride = max(1, len(pts) // 4000)
-            pts = pts[::stride]
-            xyz = np.vstack([pts[:, 0], np.full(len(pts), _MARKER_Y * 2), pts[:, 1]])
-            vis[f"{SCENE_ROOT}/trails/{name}"].set_object(
-                mg.Line(
-                    mg.PointsGeometry(xyz.astype(np.float32)),
-                    mg.LineBasicMaterial(color=color, linewidth=2),
-                )
-            )
-
-        # Contact-force arrows: a unit shaft along the node's y axis, scaled by |f|.
+        # Contact-force arrows: a unit shaft along the node's y axis, stretched to the
+        # force, and a head of fixed size on its tip.
         for point in ("heel", "toe"):
-            shaft = vis[f"{SCENE_ROOT}/forces/{point}/shaft"]
-            shaft.set_object(mg.Cylinder(1.0, 0.008), mg.MeshLambertMaterial(color=_FORCE_COLOR))
-            shaft.set_transform(_translation(0.0, 0.5, 0.0))
-            head = vis[f"{SCENE_ROOT}/forces/{point}/head"]
-            head.set_object(
-                mg.Cylinder(0.04, radiusTop=0.0, radiusBottom=0.02),
-                mg.MeshLambertMaterial(color=_FORCE_COLOR),
+            material = mg.MeshLambertMaterial(color=_color(FORCE_COLOR))
+            vis[f"{SCENE_ROOT}/forces/{point}/shaft"].set_object(
+                mg.Cylinder(1.0, ARROW_SHAFT_RADIUS), material
             )
-            head.set_transform(_translation(0.0, 1.0, 0.0))
+            vis[f"{SCENE_ROOT}/forces/{point}/head"].set_object(
+                mg.Cylinder(ARROW_HEAD_LENGTH, radiusTop=0.0, radiusBottom=ARROW_HEAD_RADIUS),
+                material,
+            )
+            vis[f"{SCENE_ROOT}/contacts/{point}"].set_object(
+                mg.Sphere(CONTACT_MARKER_RADIUS),
+                mg.MeshLambertMaterial(color=_color(self._contact_color)),
+            )
         vis[f"{SCENE_ROOT}/zmp"].set_object(
-            mg.Sphere(0.018), mg.MeshLambertMaterial(color=_ZMP_COLOR)
+            mg.Sphere(ZMP_RADIUS), mg.MeshLambertMaterial(color=_color(ZMP_COLOR))
         )
         self.show(0)
 
+    # ------------------------------------------------------------------ trails
+    def _thinned(self, name: str) -> np.ndarray:
+        """Sample indices of the trail ``name``: its finite samples, thinned evenly."""
+        points = np.asarray(getattr(self.result, name), dtype=float)
+        finite = np.flatnonzero(np.all(np.isfinite(points), axis=1))
+        stride = max(1, math.ceil(finite.size / TRAIL_POINTS))
+        return finite[::stride]
+
+    def trail(self, name: str, k: int) -> tuple[np.ndarray, np.ndarray]:
+        """The trail ``name`` as shown at sample k: its sample indices and points.
+
+        Only samples up to k are in it, and k itself if it is finite, so that the
+        trail ends at the robot.
+
+        Returns:
+            The sample indices, shape (n,), and the points in world
+            coordinates, shape (3, n) [m].
+        """
+        base = self._trail_base[name]
+        samples = base[: np.searchsorted(base, k, side="right")]
+        point = np.asarray(getattr(self.result, name)[k], dtype=float)
+        if np.all(np.isfinite(point)) and (samples.size == 0 or samples[-1] != k):
+            samples = np.append(samples, k)
+        return samples, self._xyz(name, samples)
+
+    def _xyz(self, name: str, samples: np.ndarray) -> np.ndarray:
+        pts = np.asarray(getattr(self.result, name), dtype=float)[samples]
+        return np.vstack([pts[:, 0], np.full(len(pts), _TRAIL_Y), pts[:, 1]])
+
+    def _set_trail(self, name: str, xyz: np.ndarray) -> None:
+        import meshcat.geometry as mg
+
+        self.viewer[f"{SCENE_ROOT}/trails/{name}"].set_object(
+            mg.Line(
+                mg.PointsGeometry(xyz.astype(np.float32)),
+                # Drawn after the opaque robot, and over it.
+                mg.LineBasicMaterial(
+                    color=_color(TRAJECTORY_COLORS[name]),
+                    linewidth=2,
+                    transparent=True,
+                    depthTest=False,
+                ),
+            )
+        )
+
     # ------------------------------------------------------------------ per sample
     def poses(self, k: int) -> dict[str, tuple[np.ndarray, tuple[float, float, float] | None]]:
-        """Node placements at sample k: path -> (rigid 4x4 transform, scale or None)."""
+        """Node placements at sample k: path -> (rigid 4x4 transform, scale or None).
+
+        A node's matrix is the transform times ``diag(scale, 1)``. A node has a
+        scale at every sample or at none, so that a recorded animation keys
+        the same properties in every frame.
+        """
         r = self.result
         model, data = self.hopper.model, self._data
         q = np.asarray(r.q[k], dtype=float)
@@ -196,9 +336,12 @@ class HopperScene:
         for i, path in enumerate(self._visual_paths):
             out[path] = (self._visual_data.oMg[i].homogeneous, None)
 
-        hip_x = float(data.oMf[self.hopper.hip_frame].translation[0])
-        shift_x = -hip_x if self.follow else 0.0
-        out[SCENE_ROOT] = (_translation(shift_x, 0.0, -_VIEW_HEIGHT), None)
+        if self.follow:
+            hip_x = float(data.oMf[self.hopper.hip_frame].translation[0])
+            cx, cz, zoom = self._framing.at(float(r.t[k]), hip_x)
+        else:
+            cx, cz, zoom = 0.0, 0.0, 1.0
+        out[SCENE_ROOT] = (_translation(-zoom * cx, 0.0, -zoom * cz), (zoom, zoom, zoom))
 
         forces = r.contact_force[k]
         for i, (point, fid) in enumerate(
@@ -208,14 +351,23 @@ class HopperScene:
             f = np.array([forces[i, 0], 0.0, forces[i, 1]], dtype=float)
             norm = float(np.linalg.norm(f))
             T = _translation(float(p[0]), _MARKER_Y, float(p[2]))
-            if norm > 1e-6 and np.isfinite(norm):
+            shown = np.isfinite(norm) and norm >= MIN_FORCE
+            if shown:
                 T[:3, :3] = pin.Quaternion.FromTwoVectors(
                     np.array([0.0, 1.0, 0.0]), f / norm
                 ).toRotationMatrix()
-                scale = (1.0, norm * self.force_scale, 1.0)
-            else:
-                scale = _HIDDEN_SCALE
-            out[f"{SCENE_ROOT}/forces/{point}"] = (T, scale)
+            length = norm * self.force_scale if shown else 0.0
+            out[f"{SCENE_ROOT}/contacts/{point}"] = (
+                _translation(float(p[0]), _MARKER_Y, float(p[2])),
+                None,
+            )
+            base = f"{SCENE_ROOT}/forces/{point}"
+            out[base] = (T, (1.0, 1.0, 1.0) if shown else _HIDDEN_SCALE)
+            out[f"{base}/shaft"] = (
+                _translation(0.0, 0.5 * length, 0.0),
+                (1.0, max(length, 1e-4), 1.0),
+            )
+            out[f"{base}/head"] = (_translation(0.0, length + 0.5 * ARROW_HEAD_LENGTH, 0.0), None)
 
         zmp = float(r.zmp_cop[k])
         if np.isfinite(zmp):
@@ -226,10 +378,15 @@ class HopperScene:
         return out
 
     def show(self, k: int) -> None:
-        """Place every node at sample k in the viewer."""
+        """Place every node at sample k in the viewer, and draw the trails up to k."""
         for path, (T, scale) in self.poses(k).items():
             M = T if scale is None else T @ np.diag([*scale, 1.0])
             self.viewer[path].set_transform(M)
+        for name in TRAILS:
+            samples, xyz = self.trail(name, k)
+            if self._trail_shown.get(name) != samples.size:
+                self._set_trail(name, xyz)
+                self._trail_shown[name] = samples.size
 
     def sample_indices(self, fps: float, speed: float = 1.0) -> np.ndarray:
         """Sample index shown at each frame of a playback at ``fps`` frames per second.
@@ -248,23 +405,42 @@ class HopperScene:
         return np.where(closer, prev, idx)
 
     def record(self, fps: float = 30.0) -> Any:
-        """The whole run as a :class:`meshcat.animation.Animation` at ``fps`` frames per second."""
+        """The whole run as a :class:`meshcat.animation.Animation` at ``fps`` frames per second.
+
+        Each trail is drawn once, whole, and the animation keys how much of it
+        is shown (three.js's ``geometry.drawRange.count``): at each frame, the
+        samples up to that frame's.
+
+        Returns:
+            The animation, to hand to ``viewer.set_animation``. The sample index
+            of each point of each trail's line is left in ``recorded_trails``
+            (trail name -> indices, shape (n,)).
+        """
         from meshcat.animation import Animation
 
         fps_int = max(1, round(fps))
+        frames = self.sample_indices(fps_int)
         anim = Animation(default_framerate=fps_int)
         self._last_zmp = float(self.result.ankle[0, 0])
-        for frame_index, k in enumerate(self.sample_indices(fps_int)):
+        trails = self.recorded_trails = {}
+        for name in TRAILS:
+            base = self._trail_base[name]
+            points = np.asarray(getattr(self.result, name), dtype=float)[frames]
+            finite = frames[np.all(np.isfinite(points), axis=1)]
+            samples = np.union1d(base, finite)
+            self._set_trail(name, self._xyz(name, samples))
+            self._trail_shown[name] = samples.size
+            trails[name] = samples
+        for frame_index, k in enumerate(frames):
             frame = anim.at_frame(self.viewer, frame_index)
             for path, (T, scale) in self.poses(int(k)).items():
                 node = frame[path]
                 node.set_transform(T)
                 if scale is not None:
                     node.set_property("scale", "vector3", [float(s) for s in scale])
+            for name, samples in trails.items():
+                count = int(np.searchsorted(samples, k, side="right"))
+                frame[f"{SCENE_ROOT}/trails/{name}/<object>"].set_property(
+                    TRAIL_COUNT_PROPERTY, "number", count
+                )
         return anim
-
-
-def _translation(x: float, y: float, z: float) -> np.ndarray:
-    T = np.eye(4)
-    T[:3, 3] = (x, y, z)
-    return T

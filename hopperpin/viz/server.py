@@ -2,6 +2,7 @@
 
 :func:`replay` plays saved results at real time in a live viewer served on
 127.0.0.1 only, by a server process that :func:`start_viewer_server` starts.
+The server's page is meshcat's, with the scene's legend drawn over it.
 """
 
 from __future__ import annotations
@@ -18,15 +19,22 @@ from typing import Any
 from ..exceptions import ParameterError
 from ..model import HopperModel
 from ..results import SimResult
-from .scene import HopperScene, require_meshcat
+from .html import legend_html
+from .scene import HopperScene, hopper_for, legend_entries, require_meshcat
 
 
-def start_viewer_server(timeout: float = 30.0) -> tuple[subprocess.Popen[bytes], str, str]:
+def start_viewer_server(
+    timeout: float = 30.0, overlay: str = ""
+) -> tuple[subprocess.Popen[bytes], str, str]:
     """Start a meshcat server that listens on 127.0.0.1 only.
 
     meshcat 0.3.2's server binds its ZeroMQ socket to 127.0.0.1 but its web
     server (HTTP and websocket) to every interface; this one binds both to the
     loopback interface.
+
+    Args:
+        timeout: How long to wait for the server to report its addresses [s].
+        overlay: HTML drawn over the viewer's page (the legend), or empty.
 
     Returns:
         The server process, its ZeroMQ URL and its web URL.
@@ -39,7 +47,13 @@ def start_viewer_server(timeout: float = 30.0) -> tuple[subprocess.Popen[bytes],
     pkg_parent = str(Path(__file__).resolve().parents[2])
     env["PYTHONPATH"] = os.pathsep.join(p for p in (pkg_parent, env.get("PYTHONPATH")) if p)
     proc = subprocess.Popen(
-        [sys.executable, "-u", "-c", "from hopperpin.viz.server import _serve; _serve()"],
+        [
+            sys.executable,
+            "-u",
+            "-c",
+            "from hopperpin.viz.server import _serve; _serve()",
+            overlay,
+        ],
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         env=env,
@@ -64,16 +78,39 @@ def start_viewer_server(timeout: float = 30.0) -> tuple[subprocess.Popen[bytes],
 
 
 def _serve() -> None:
-    """Entry point of the server process started by :func:`start_viewer_server`."""
+    """Entry point of the server process started by :func:`start_viewer_server`.
+
+    Its one argument is the HTML drawn over meshcat's page.
+    """
     import tornado.web
     from meshcat.servers import zmqserver
 
+    overlay = sys.argv[1] if len(sys.argv) > 1 else ""
     listen = tornado.web.Application.listen
 
     def listen_on_loopback(self: Any, port: int, address: str | None = None, **kwargs: Any) -> Any:
         return listen(self, port, address or "127.0.0.1", **kwargs)
 
     tornado.web.Application.listen = listen_on_loopback  # type: ignore[method-assign]
+    index = Path(zmqserver.VIEWER_ROOT) / zmqserver.VIEWER_HTML
+    page = index.read_text(encoding="utf-8").replace("</body>", overlay + "\n</body>", 1)
+
+    class Page(tornado.web.RequestHandler):
+        def get(self) -> None:
+            self.set_header("Content-Type", "text/html; charset=utf-8")
+            self.set_header("Cache-Control", "no-store")
+            self.write(page)
+
+    make_app = zmqserver.ZMQWebSocketBridge.make_app
+
+    def make_app_with_page(self: Any) -> Any:
+        app = make_app(self)
+        rules = app.wildcard_router.rules
+        app.wildcard_router.add_rules([(r"/static/(?:index\.html)?", Page)])
+        rules.insert(0, rules.pop())  # before meshcat's own static files
+        return app
+
+    zmqserver.ZMQWebSocketBridge.make_app = make_app_with_page  # type: ignore[method-assign]
     sys.argv = [sys.argv[0]]
     zmqserver.main()
 
@@ -110,9 +147,12 @@ def replay(
             f"speed must be a positive number, got {speed!r}", field="speed", value=speed
         )
     meshcat = require_meshcat()
+    hopper = hopper or hopper_for(result)
     proc = None
     if viewer is None:
-        proc, zmq_url, web_url = start_viewer_server()
+        name = str(result.meta.get("scenario", "run"))
+        legend = legend_html(legend_entries(hopper), title=f"hopperpin: {name}")
+        proc, zmq_url, web_url = start_viewer_server(overlay=legend)
         announce(f"meshcat viewer: {web_url}")
         import contextlib
         import io
