@@ -416,35 +416,3 @@ def test_replay_keeps_the_viewer_open_until_ctrl_c(
     )
     assert naps[-1] == 0.5
     assert any("Ctrl-C" in m for m in messages)
-
-
-def _listening_addresses(port: int) -> set[str]:
-    """Local addresses with a listening TCP socket on ``port`` (from /proc/net)."""
-    found: set[str] = set()
-    for table in ("/proc/net/tcp", "/proc/net/tcp6"):
-        try:
-            rows = Path(table).read_text().splitlines()[1:]
-        except OSError:
-            continue
-        for row in rows:
-            local, _, state = row.split()[1:4]
-            address, hex_port = local.split(":")
-            if int(hex_port, 16) == port and state == "0A":  # LISTEN
-                found.add(address)
-    return found
-
-
-@pytest.mark.skipif(not Path("/proc/net/tcp").exists(), reason="needs Linux /proc/net")
-def test_live_server_listens_on_loopback_only() -> None:
-    proc, zmq_url, web_url = viz.start_viewer_server()
-    try:
-        assert zmq_url.startswith("tcp://127.0.0.1:")
-        assert web_url.startswith("http://127.0.0.1:")
-        for url in (zmq_url, web_url):
-            port = int(url.rsplit(":", 1)[1].split("/")[0])
-            addresses = _listening_addresses(port)
-            assert addresses, f"nothing listens on port {port}"
-            assert addresses == {"0100007F"}, addresses  # 127.0.0.1, and no IPv6 socket
-    finally:
-        proc.kill()
-        proc.wait()

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 from .html import SceneRecorder, export_html, notebook_view, offline_visualizer, scene_html
 from .scene import ROBOT_NODE, SCENE_ROOT, HopperScene, require_meshcat
-from .server import replay, start_viewer_server
+from .server import replay, start_viewer_server, stop_viewer_server
 
 __all__ = [
     "ROBOT_NODE",
@@ -31,4 +31,5 @@ __all__ = [
     "require_meshcat",
     "scene_html",
     "start_viewer_server",
+    "stop_viewer_server",
 ]

@@ -3,6 +3,12 @@
 :func:`replay` plays saved results at real time in a live viewer served on
 127.0.0.1 only, by a server process that :func:`start_viewer_server` starts.
 The server's page is meshcat's, with the scene's legend drawn over it.
+
+The server ends with the process that started it, however that ends (a normal
+exit, an exception, SIGTERM, SIGHUP from a closed terminal, SIGKILL): it reads
+a pipe whose only writer is that process and exits at end-of-file, which the
+kernel delivers once that writer is gone. It runs in a session of its own, so
+Ctrl-C in the terminal reaches only the replay, which then stops it.
 """
 
 from __future__ import annotations
@@ -30,7 +36,8 @@ def start_viewer_server(
 
     meshcat 0.3.2's server binds its ZeroMQ socket to 127.0.0.1 but its web
     server (HTTP and websocket) to every interface; this one binds both to the
-    loopback interface.
+    loopback interface. It ends when this process does, or at
+    :func:`stop_viewer_server`.
 
     Args:
         timeout: How long to wait for the server to report its addresses [s].
@@ -54,6 +61,8 @@ def start_viewer_server(
             "from hopperpin.viz.server import _serve; _serve()",
             overlay,
         ],
+        # The server's lifeline: this process holds the only write end and never writes.
+        stdin=subprocess.PIPE,
         stdout=subprocess.PIPE,
         stderr=subprocess.DEVNULL,
         env=env,
@@ -72,9 +81,47 @@ def start_viewer_server(
             web_url = line.split("=", 1)[1]
     if zmq_url is None or web_url is None:
         proc.kill()
-        proc.wait()
+        stop_viewer_server(proc)
         raise RuntimeError("the meshcat server did not start")
     return proc, zmq_url, web_url
+
+
+def stop_viewer_server(proc: subprocess.Popen[bytes], timeout: float = 5.0) -> None:
+    """Stop a server started by :func:`start_viewer_server` and wait for it to end.
+
+    Closing its lifeline pipe asks it to exit; if it has not within ``timeout``
+    seconds it is killed.
+    """
+    for stream in (proc.stdin, proc.stdout):
+        if stream is not None:
+            stream.close()
+    try:
+        proc.wait(timeout)
+    except subprocess.TimeoutExpired:
+        proc.kill()
+        proc.wait()
+
+
+def _exit_with_parent() -> None:
+    """End this process once the parent's end of its stdin pipe is closed.
+
+    The parent holds the pipe's only write end and never writes: a read returns
+    end-of-file once the parent has closed it or has ended, whatever ended it.
+    """
+    import threading
+
+    stdin = sys.stdin.buffer if sys.stdin is not None else None
+    if stdin is None:
+        return
+
+    def watch() -> None:
+        try:
+            while stdin.read(4096):
+                pass
+        finally:
+            os._exit(0)
+
+    threading.Thread(target=watch, name="hopperpin-lifeline", daemon=True).start()
 
 
 def _serve() -> None:
@@ -85,6 +132,7 @@ def _serve() -> None:
     import tornado.web
     from meshcat.servers import zmqserver
 
+    _exit_with_parent()
     overlay = sys.argv[1] if len(sys.argv) > 1 else ""
     listen = tornado.web.Application.listen
 
@@ -182,5 +230,4 @@ def replay(
                 pass
     finally:
         if proc is not None:
-            proc.kill()
-            proc.wait()
+            stop_viewer_server(proc)
