@@ -4,14 +4,18 @@ Models, simulates, controls and shows the mechanism of *Modeling and Control of
 a One-Legged Hopping Mechanism* ([Paper]); equation numbers in docstrings refer
 to it. The main entry points:
 
-* :func:`load_model` -> :class:`HopperModel` (the URDF in Pinocchio);
+* :func:`~hopperpin.model.load_model` -> :class:`~hopperpin.model.HopperModel`
+  (the URDF in Pinocchio);
 * :mod:`hopperpin.dynamics` (M, h, G, Jacobians, energies, eqs. (14)-(20));
-* :class:`Simulator` / :func:`simulate` -> :class:`SimResult`;
-* :class:`HoppingController` (Section III) and the parameter objects
-  :class:`GroundParams`, :class:`ControllerParams`, :class:`SimParams`;
-* :func:`get_scenario` -> :class:`RunConfig`, :func:`load_config` (TOML);
-* :func:`hop_metrics` (per-hop figures); :mod:`hopperpin.plots` and
-  :mod:`hopperpin.viz` (matplotlib and meshcat, imported only when used).
+* :class:`~hopperpin.sim.Simulator` / :func:`~hopperpin.sim.simulate` ->
+  :class:`~hopperpin.results.SimResult`;
+* :class:`~hopperpin.control.hopping.HoppingController` (Section III) and the
+  parameter objects :class:`~hopperpin.params.GroundParams`,
+  :class:`~hopperpin.params.ControllerParams`, :class:`~hopperpin.params.SimParams`;
+* :func:`~hopperpin.scenarios.get_scenario` -> :class:`~hopperpin.scenarios.RunConfig`,
+  :func:`~hopperpin.config.load_config` (TOML);
+* :func:`~hopperpin.metrics.hop_metrics` (per-hop figures); :mod:`hopperpin.plots`
+  and :mod:`hopperpin.viz` (matplotlib and meshcat, imported only when used).
 """
 
 from __future__ import annotations

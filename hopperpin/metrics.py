@@ -42,7 +42,7 @@ class Hop:
     stride_length: float
     """Hip advance from this touchdown to the next [m]."""
     mean_speed: float
-    """stride_length / cycle time: the mean forward hip velocity over the cycle [m/s]."""
+    """The mean forward hip velocity over the cycle, stride_length / cycle time [m/s]."""
     beta_at_touchdown: float
     """Foot angle beta at touchdown [rad]."""
     zmp_cop_min: float
@@ -67,7 +67,7 @@ class Hop:
     """The same for the ZMP of eq. (22), over the loaded stance after
     ``point_mass_inside_after`` [m]."""
     peak_torque: tuple[float, float, float]
-    """Largest |tau| of ankle, knee and hip over the cycle [N m]."""
+    """Largest ``|tau|`` of ankle, knee and hip over the cycle [N m]."""
 
 
 @dataclass

@@ -27,7 +27,7 @@ from .exceptions import FrameNotFound, ModelError
 COORDINATE_NAMES: tuple[str, ...] = ("x", "z", "beta", "theta1", "theta2", "theta3")
 #: Actuated joints, from foot to body.
 ACTUATED_JOINTS: tuple[str, ...] = ("ankle", "knee", "hip")
-#: The planar base: prismatic x, prismatic z, revolute y, in this order.
+#: The planar base's joints, prismatic x, prismatic z and revolute y, in this order.
 BASE_JOINTS: tuple[str, ...] = ("base_x", "base_z", "base_pitch")
 #: Frames every hopper model must define.
 REQUIRED_FRAMES: tuple[str, ...] = (

@@ -87,16 +87,16 @@ class GroundParams:
     normal_stiffness: float = _param(5.0e4, "K_n", "N/m", minimum=0.0)
     """Normal ground stiffness K_n [N/m], eqs. (1)-(2)."""
     normal_damping: float = _param(180.0, "D_n", "N s/m", minimum=0.0, strict=True)
-    """Normal ground damping D_n [N s/m], eqs. (1)-(2). Must be > 0: the ground is massless
-    and its relaxation by eq. (2) divides by it."""
+    """Normal ground damping D_n [N s/m], eqs. (1)-(2). Must be > 0, as the ground is
+    massless and its relaxation by eq. (2) divides by it."""
     tangential_stiffness: float = _param(1.0e5, "K_t", "N/m", minimum=0.0)
     """Tangential ground stiffness K_t [N/m], eqs. (4)-(5)."""
     tangential_damping: float = _param(100.0, "D_t", "N s/m", minimum=0.0, strict=True)
     """Tangential ground damping D_t [N s/m], eqs. (4)-(5); > 0 for the same reason."""
     friction_coefficient: float = _param(0.8, "mu", "1", minimum=0.0)
-    """Coulomb friction coefficient mu, eq. (3). Not in the paper: 0.8 is the usual figure
+    """Coulomb friction coefficient mu, eq. (3). Not in the paper; 0.8 is the usual figure
     for a rubber sole on dry concrete or wood, and leaves a wide margin over the
-    |f_x|/f_z of about 0.3 that a 1 m/s hop needs, so the gait is not friction-limited."""
+    ``|f_x| / f_z`` of about 0.3 that a 1 m/s hop needs, so the gait is not friction-limited."""
 
     def __post_init__(self) -> None:
         _validate(self)
@@ -117,7 +117,7 @@ class ControllerParams:
     leg_rest_length: float = _param(0.5196, "L_0", "m", minimum=0.0, strict=True)
     """Natural length L_0 of the virtual spring and the flight leg length, eq. (26)."""
     spring_preload: float = _param(50.0, "F_p", "N", minimum=0.0)
-    """Preload F_p of the virtual leg spring [N]: eq. (26) becomes
+    """Preload F_p of the virtual leg spring [N], with which eq. (26) becomes
     f_s = (F_p + K_s max(0, L_0 - L)) e_s, a spring held compressed against a stop at L_0,
     as on Raibert's hoppers. Not in the paper (0 gives its eq. (26)). Eq. (22) divides by
     the point mass's vertical load zddot_c + g; an unloaded spring leaves the hip in free
@@ -150,7 +150,7 @@ class ControllerParams:
     stance_duration_guess: float = _param(0.15, "T_s", "s", minimum=0.0, strict=True)
     """Stance duration T_s used by foot placement before the first stance is measured [s]."""
     apex_height: float = _param(0.64, "", "m", minimum=0.0, strict=True)
-    """Desired hip height at the top of each hop [m]. Not in the paper: sets the
+    """Desired hip height at the top of each hop [m]. Not in the paper; it sets the
     decompression stiffness (see ``height_control``); 0.64 m gives flights of about 0.22 s
     and hop cycles of about 0.39 s."""
     minimum_decompression_stiffness: float = _param(2500.0, "", "N/m", minimum=0.0, strict=True)
@@ -188,7 +188,7 @@ class ControllerParams:
     exactly on the roll-over target, for the most heel-to-toe travel, but lets the foot rock
     onto its heel during the landing's impact (docs/control.md). At most 1."""
     support_margin: float = _param(0.045, "", "m", minimum=0.0)
-    """How far inside [heel, toe] the stance law keeps both ZMPs of a light leg [m]: the hip
+    """How far inside [heel, toe] the stance law keeps both ZMPs of a light leg [m]; the hip
     torque is bounded to 2 f_z (room - margin), room being the target's distance to the
     nearer end of the foot. The margin takes the legs' own inertia (0.9 of 10.9 kg), which
     the light-leg statics leave out."""

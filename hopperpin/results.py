@@ -4,7 +4,7 @@ A :class:`SimResult` is what :func:`hopperpin.sim.simulate` returns, in the
 spirit of scipy's ``OdeResult``: a status and a message, time series as numpy
 arrays, and the phase events. It is saved to ``.npz`` (never pickled) and
 exported to CSV; :meth:`SimResult.load` checks the format version and every
-array's shape and dtype, and raises :class:`~hopperpin.ResultsFormatError` on
+array's shape and dtype, and raises :class:`~hopperpin.exceptions.ResultsFormatError` on
 anything else.
 
 Samples. Every channel's first axis is the sample: sample 0 is the initial
@@ -42,7 +42,7 @@ FORMAT_VERSION = 1
 #: Run outcomes.
 STATUSES = ("completed", "fell", "diverged", "interrupted")
 
-#: Every logged channel: name -> (shape after the sample axis, dtype, unit, description).
+#: Every logged channel, as name -> (shape after the sample axis, dtype, unit, description).
 #: "the step" is the physics step that ends at t[k] (see the module docstring).
 CHANNELS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
     "t": ((), "f8", "s", "time of the sample (t0 + k log_every dt)"),

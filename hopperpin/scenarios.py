@@ -24,7 +24,7 @@ from .params import ControllerParams, FlightPlan, GroundParams, SimParams
 from .results import SimResult
 from .sim import simulate
 
-#: The paper's initial configuration (Section IV): x, z, beta, theta1, theta2, theta3.
+#: The paper's initial configuration (Section IV), as x, z, beta, theta1, theta2, theta3.
 PAPER_INITIAL_Q: tuple[float, ...] = (0.0, 0.5, 0.0, math.pi / 6, -math.pi / 3, math.pi / 6)
 
 #: Controller kinds a RunConfig can name.
@@ -150,7 +150,7 @@ SCENARIOS: dict[str, Callable[[], RunConfig]] = {
     "in_place": _in_place,
     "drop": _drop,
 }
-"""Shipped scenarios: ``paper`` (Section IV, 1 m/s), ``in_place`` (desired speed 0) and
+"""The shipped scenarios, ``paper`` (Section IV, 1 m/s), ``in_place`` (desired speed 0) and
 ``drop`` (passive: joints held, dropped 2 cm onto the ground)."""
 
 

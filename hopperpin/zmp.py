@@ -10,7 +10,7 @@ where the foot bears no load:
   .. math:: c = H_1 + \\frac{w_2}{w_1 + w_2} (H_2 - H_1),
 
   which lies between the points whenever both press on the sole (always, for
-  |beta| small and forces inside the friction cone); its world x is returned;
+  ``|beta|`` small and forces inside the friction cone); its world x is returned;
 
 * the ZMP of the point-mass model with all the mass at the hip, eq. (22),
 

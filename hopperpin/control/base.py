@@ -21,9 +21,9 @@ class Phase(IntEnum):
 
     FLIGHT = 0
     COMPRESSION = 1
-    """Stance while the point mass descends: stiffness K_s1."""
+    """Stance while the point mass descends, with stiffness K_s1."""
     DECOMPRESSION = 2
-    """Stance once the point mass rises: stiffness K_s2."""
+    """Stance once the point mass rises, with stiffness K_s2."""
 
     @property
     def is_stance(self) -> bool:
@@ -36,11 +36,14 @@ class Controller(Protocol):
     """The interface the simulator drives."""
 
     phase: Phase
+    """The phase of the hopping cycle at the last call."""
     spring_force: np.ndarray
+    """The virtual leg spring's force (x, z) on the hip at the last call [N], shape (2,)."""
     spring_stiffness: float
+    """The virtual spring's stiffness in use at the last call [N/m] (0 in flight)."""
     torque_velocity_jacobian: np.ndarray
-    """d tau / d v of the last torques, shape (3, 6): the controller's velocity feedback,
-    which the linearly implicit integrator treats implicitly (zeros if there is none)."""
+    """The derivative d tau / d v of the last torques, shape (3, 6), the controller's velocity
+    feedback, which the linearly implicit integrator treats implicitly (zeros if none)."""
 
     def reset(self, t: float, q: np.ndarray, v: np.ndarray) -> None:
         """Start afresh at time t [s] from state (q, v)."""

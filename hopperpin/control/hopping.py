@@ -18,7 +18,7 @@
   switch at ``touchdown_height``), never from the ground model.
 
 Where the paper is silent (the flight trajectory, the foot-placement law and
-its gain), the choices are documented at :class:`FlightPlan` and in
+its gain), the choices are documented at :class:`~hopperpin.params.FlightPlan` and in
 ``docs/control.md``.
 """
 
@@ -188,7 +188,7 @@ class HoppingController:
     def leg_reference(self, t: float, xd: float) -> tuple[float, float]:
         """The ankle-to-hip vector wanted at time t of the flight, in the world [m].
 
-        The swing (see :class:`FlightPlan`) moves the leg, in polar form, from its
+        The swing (see :class:`~hopperpin.params.FlightPlan`) moves the leg, in polar form, from its
         lift-off angle and length to the foot-placement angle at length L0:
         l_s(t). The landing then takes off the share r = ``landing_match`` of
         the hip's remaining path to the predicted touchdown time T,

@@ -1,13 +1,14 @@
 """3-D views of a run in meshcat: a live replay and a self-contained HTML file.
 
 * :mod:`hopperpin.viz.scene`: what is drawn (robot, ground, trails, force
-  arrows, markers), as :class:`HopperScene`, and its legend;
+  arrows, markers), as :class:`~hopperpin.viz.scene.HopperScene`, and its legend;
 * :mod:`hopperpin.viz.framing`: where the camera looks, so that the robot and
   its path fill the frame;
-* :mod:`hopperpin.viz.html`: the offline replay, :func:`export_html`, one HTML
-  file that plays in any browser without a server;
-* :mod:`hopperpin.viz.server`: the live viewer, :func:`replay`, served on the
-  loopback interface only.
+* :mod:`hopperpin.viz.html`: the offline replay,
+  :func:`~hopperpin.viz.html.export_html`, one HTML file that plays in any
+  browser without a server;
+* :mod:`hopperpin.viz.server`: the live viewer,
+  :func:`~hopperpin.viz.server.replay`, served on the loopback interface only.
 
 meshcat is an optional dependency (``pip install 'hopperpin[viz]'``); it is
 imported only when a function of this package needs it.

@@ -20,10 +20,12 @@ import numpy as np
 
 from ..results import SimResult
 
-#: The camera: vertical field of view [deg], distance from the scene's origin [m] and
-#: elevation [rad]; it is in front of the robot (negative world y), slightly above.
+#: The camera's vertical field of view [deg].
 CAMERA_FOV = 30.0
+#: The camera's distance from the scene's origin [m]; it is in front of the robot
+#: (negative world y).
 CAMERA_DISTANCE = 3.0
+#: The camera's elevation above the scene's origin, seen from it [rad].
 CAMERA_ELEVATION = math.radians(7.0)
 #: Height the camera sees at the depth of the scene's origin [m].
 VISIBLE_HEIGHT = 2.0 * CAMERA_DISTANCE * math.tan(math.radians(CAMERA_FOV) / 2.0)

@@ -46,17 +46,18 @@ from .framing import CAMERA_DISTANCE, CAMERA_ELEVATION, CAMERA_FOV, Framing
 SCENE_ROOT = "hopperpin"
 #: Where the robot's visual geometry goes (Pinocchio adds ``/visuals/<name>``).
 ROBOT_NODE = f"{SCENE_ROOT}/robot"
-#: The trails, in Fig. 6's order: result channel -> its (x, z) positions.
+#: The trails, in Fig. 6's order, each the name of the result channel of its (x, z) positions.
 TRAILS = ("hip", "com", "ankle")
 
-#: Colour of the contact-force arrows (matplotlib's tab:purple).
+#: Colour of the contact-force arrows (matplotlib's tab purple).
 FORCE_COLOR = "#9467bd"
-#: Colour of the ZMP marker (matplotlib's tab:cyan).
+#: Colour of the ZMP marker (matplotlib's tab cyan).
 ZMP_COLOR = "#17becf"
 #: Below this contact force the arrow is hidden [N].
 MIN_FORCE = 1.0
-#: Arrow head: length and base radius [m]; the same for every force.
+#: Length of an arrow's head [m], the same for every force.
 ARROW_HEAD_LENGTH = 0.05
+#: Radius of the base of an arrow's head [m], the same for every force.
 ARROW_HEAD_RADIUS = 0.022
 #: Radius of an arrow's shaft [m].
 ARROW_SHAFT_RADIUS = 0.01
@@ -66,7 +67,7 @@ ZMP_RADIUS = 0.028
 CONTACT_MARKER_RADIUS = 0.019
 #: At most this many points per trail (a longer run is thinned evenly).
 TRAIL_POINTS = 3000
-#: The property of a trail's line that a recorded animation keys: how many of its
+#: The property of a trail's line that a recorded animation keys, how many of its
 #: points are drawn (three.js's ``BufferGeometry.drawRange.count``).
 TRAIL_COUNT_PROPERTY = "geometry[drawRange].count"
 
