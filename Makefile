@@ -1,14 +1,16 @@
 # Two commands set everything up on a fresh machine:
 #   make run    run the paper's scenario (Section IV) and write its results to out/paper
 #   make test   run the whole test suite
-# Both create the virtual environment .venv on first use.
+# Both create the virtual environment .venv on first use, as does
+#   make docs   build the documentation site into docs/_build/html (warnings are errors)
 
 PYTHON ?= python3
 VENV   := .venv
 BIN    := $(VENV)/bin
 STAMP  := $(VENV)/.installed
+DOCS_STAMP := $(VENV)/.docs-installed
 
-.PHONY: run test lint bench clean
+.PHONY: run test lint bench docs clean
 
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
@@ -29,6 +31,16 @@ lint: $(STAMP)
 
 bench: $(STAMP)
 	$(BIN)/python -m benchmarks
+
+$(DOCS_STAMP): pyproject.toml $(STAMP)
+	$(BIN)/python -m pip install --quiet -e '.[docs]'
+	touch $(DOCS_STAMP)
+
+# The API reference comes from the docstrings; -n -W: a broken docstring, cross-reference
+# or link fails the build.
+docs: $(DOCS_STAMP)
+	rm -rf docs/_build
+	$(BIN)/sphinx-build -n -W --keep-going -q -b html docs docs/_build/html
 
 clean:
 	rm -rf $(VENV) out .pytest_cache .ruff_cache
