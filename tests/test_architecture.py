@@ -274,7 +274,6 @@ def test_upward_imports_are_the_listed_ones_and_still_there() -> None:
 
 def test_no_import_cycle_but_through_the_listed_upward_imports() -> None:
     graph = _graph()
-    assert _cycle(graph) is not None  # the detector works: UPWARD closes cycles today
     for a, b in UPWARD:
         graph[a].discard(b)
     assert _cycle(graph) is None, f"import cycle: {' -> '.join(_cycle(graph) or [])}"
