@@ -22,7 +22,9 @@ from typing import Any
 
 import numpy as np
 
-from .results import SimResult, atomic_write
+from .files import atomic_write
+from .results import SimResult
+from .zmp import point_mass_carries
 
 
 @dataclass(frozen=True)
@@ -40,7 +42,7 @@ class Hop:
     stride_length: float
     """Hip advance from this touchdown to the next [m]."""
     mean_speed: float
-    """stride_length / cycle time: the mean forward hip velocity over the cycle [m/s]."""
+    """The mean forward hip velocity over the cycle, stride_length / cycle time [m/s]."""
     beta_at_touchdown: float
     """Foot angle beta at touchdown [rad]."""
     zmp_cop_min: float
@@ -65,7 +67,7 @@ class Hop:
     """The same for the ZMP of eq. (22), over the loaded stance after
     ``point_mass_inside_after`` [m]."""
     peak_torque: tuple[float, float, float]
-    """Largest |tau| of ankle, knee and hip over the cycle [N m]."""
+    """Largest ``|tau|`` of ankle, knee and hip over the cycle [N m]."""
 
 
 @dataclass
@@ -159,15 +161,6 @@ def _travel(t: np.ndarray, x: np.ndarray) -> float:
 def _nanrange(x: np.ndarray) -> tuple[float, float]:
     x = x[np.isfinite(x)]
     return (float(x.min()), float(x.max())) if x.size else (float("nan"), float("nan"))
-
-
-def point_mass_carries(
-    result: SimResult, load_fraction: float = 0.1, gravity: float = 9.81
-) -> np.ndarray:
-    """Samples where the point mass of eq. (22) carries at least ``load_fraction`` of its
-    weight: zddot_c + g >= load_fraction g. Eq. (22) divides by zddot_c + g, so it is
-    ill-conditioned (0/0 in free fall) below that. Shape (N,) of bool."""
-    return np.asarray(result.hip_acceleration[:, 1]) + gravity >= load_fraction * gravity
 
 
 def hop_metrics(

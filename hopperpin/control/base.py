@@ -35,9 +35,9 @@ class Phase(IntEnum):
 
     FLIGHT = 0
     COMPRESSION = 1
-    """Stance while the point mass descends: stiffness K_s1."""
+    """Stance while the point mass descends, with stiffness K_s1."""
     DECOMPRESSION = 2
-    """Stance once the point mass rises: stiffness K_s2."""
+    """Stance once the point mass rises, with stiffness K_s2."""
 
 
 @runtime_checkable
