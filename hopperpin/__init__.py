@@ -9,7 +9,8 @@ to it. The main entry points:
 * :class:`Simulator` / :func:`simulate` -> :class:`SimResult`;
 * :class:`HoppingController` (Section III) and the parameter objects
   :class:`GroundParams`, :class:`ControllerParams`, :class:`SimParams`;
-* :func:`get_scenario` -> :class:`RunConfig`, :func:`load_config` (TOML);
+* :func:`get_scenario` -> :class:`RunConfig` (changed by dotted field name with
+  :meth:`RunConfig.with_overrides`), :func:`load_config` (TOML);
 * :func:`hop_metrics` (per-hop figures); :mod:`hopperpin.plots` and
   :mod:`hopperpin.viz` (matplotlib and meshcat, imported only when used).
 """
@@ -28,12 +29,13 @@ from .exceptions import (
     ResultsFormatError,
     SimulationDiverged,
     SimulationError,
+    StiffnessWarning,
 )
 from .metrics import HopMetrics, hop_metrics
 from .model import COORDINATE_NAMES, HopperModel, default_urdf_path, load_model
 from .params import ControllerParams, GroundParams, SimParams
 from .results import SimResult
-from .scenarios import SCENARIOS, InitialState, RunConfig, get_scenario
+from .scenarios import SCENARIOS, InitialState, RunConfig, check_step_size, get_scenario
 from .sim import Simulator, simulate
 
 __version__ = "0.1.0"
@@ -63,8 +65,10 @@ __all__ = [
     "SimulationDiverged",
     "SimulationError",
     "Simulator",
+    "StiffnessWarning",
     "ZeroTorque",
     "__version__",
+    "check_step_size",
     "default_urdf_path",
     "dump_config",
     "get_scenario",

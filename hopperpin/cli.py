@@ -32,10 +32,15 @@ import math
 import sys
 import textwrap
 import time
+import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import replace
 from pathlib import Path
 from typing import Any
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
 
 from .exceptions import (
     ConfigError,
@@ -44,6 +49,7 @@ from .exceptions import (
     ModelError,
     ParameterError,
     ResultsFormatError,
+    StiffnessWarning,
 )
 from .params import INTEGRATORS
 
@@ -125,14 +131,16 @@ def build_parser() -> argparse.ArgumentParser:
             "Run a simulation and write into DIR: results.npz (every channel), results.csv, "
             "summary.json (status, message, wall time, hop metrics), the paper's Figs. 6-11 "
             "as PNG and SVG, and animation.html (a 3-D replay that plays offline in a web "
-            "browser). Options given here override the scenario's or the file's values."
+            "browser). Options given here override the scenario's or the file's values, "
+            "field by field, as the file overrides the scenario's."
         ),
         epilog=(
             "scenarios:\n"
             + "".join(f"  {name:<9} {_SCENARIO_HELP.get(name, '')}\n" for name in SCENARIOS)
             + "\nexamples:\n"
             "  hopperpin simulate --scenario paper --duration 6\n"
-            "  hopperpin simulate --config run.toml --out out/run1 --no-animation\n\n"
+            "  hopperpin simulate --config run.toml --out out/run1 --no-animation\n"
+            "  hopperpin simulate --set ground.normal_stiffness=2e4 --set sim.duration=5\n\n"
             "exit codes: 0 completed, 1 fell or diverged, 2 bad input, 130 interrupted"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -163,6 +171,15 @@ def build_parser() -> argparse.ArgumentParser:
     )
     sim.add_argument(
         "--log-every", metavar="K", type=int, help="record one sample every K physics steps"
+    )
+    sim.add_argument(
+        "--set",
+        metavar="FIELD=VALUE",
+        action="append",
+        help="set any field by its dotted name, as in a configuration file, e.g. "
+        "--set ground.normal_stiffness=2e4 --set sim.control_period=1e-3 (repeatable; VALUE "
+        'is a TOML literal: 1e-4, true, [0, 0.5, 0, 0.52, -1.05, 0.52], "text"; other '
+        "text is a string)",
     )
     sim.add_argument(
         "--out", metavar="DIR", type=Path, help="output folder (default: out/<scenario name>)"
@@ -309,13 +326,14 @@ def _describe_os_error(exc: OSError) -> str:
 
 
 # --------------------------------------------------------------------------- simulate
-#: Command-line options that override a run's parameters: option -> (group, field).
-_OVERRIDES: dict[str, tuple[str, str]] = {
-    "duration": ("sim", "duration"),
-    "dt": ("sim", "dt"),
-    "log_every": ("sim", "log_every"),
-    "integrator": ("sim", "integrator"),
-    "desired_speed": ("controller", "desired_speed"),
+#: Command-line options that set a run's fields: option dest -> dotted field name.
+OPTION_FIELDS: dict[str, str] = {
+    "duration": "sim.duration",
+    "dt": "sim.dt",
+    "log_every": "sim.log_every",
+    "integrator": "sim.integrator",
+    "desired_speed": "controller.desired_speed",
+    "urdf": "model.path",
 }
 
 
@@ -323,34 +341,82 @@ def _option(dest: str) -> str:
     return "--" + dest.replace("_", "-")
 
 
+def parse_set(text: str) -> tuple[str, Any]:
+    """``FIELD=VALUE`` of ``--set``: the dotted field and the value read as a TOML literal.
+
+    ``1e-4``, ``true``, ``[0, 0.5, 0, 0.52, -1.05, 0.52]`` and ``"text"`` are
+    TOML literals; anything else (``linearly_implicit_euler``, ``my run``) is
+    taken as a string.
+
+    Raises:
+        InputError: No ``=``, or nothing before it.
+    """
+    name, sep, raw = text.partition("=")
+    name = name.strip()
+    if not sep or not name:
+        raise InputError(f"--set {text!r}: expected FIELD=VALUE, e.g. --set sim.duration=3")
+    raw = raw.strip()
+    try:
+        doc = tomllib.loads(f"value = {raw}")
+    except tomllib.TOMLDecodeError:
+        return name, raw
+    return name, doc["value"] if list(doc) == ["value"] else raw
+
+
+def option_overrides(args: argparse.Namespace) -> dict[str, tuple[str, Any]]:
+    """The fields ``simulate``'s options set: dotted name -> (the option, the value).
+
+    Raises:
+        InputError: A field set by two options, or a malformed ``--set``.
+    """
+    out: dict[str, tuple[str, Any]] = {}
+
+    def put(field: str, option: str, value: Any) -> None:
+        if field in out:
+            raise InputError(f"{option}: {field} is already set by {out[field][0]}")
+        out[field] = (option, value)
+
+    for dest, field in OPTION_FIELDS.items():
+        value = getattr(args, dest, None)
+        if value is not None:
+            put(field, _option(dest), str(value) if isinstance(value, Path) else value)
+    for text in getattr(args, "set", None) or ():
+        field, value = parse_set(text)
+        put(field, "--set", value)
+    return out
+
+
 def run_config_from_args(args: argparse.Namespace) -> Any:
     """The RunConfig that ``simulate``'s options describe.
+
+    The base is the scenario or the configuration file; the options are
+    applied over it by :meth:`~hopperpin.scenarios.RunConfig.with_overrides`,
+    as the file's own fields were. No step-size warning is issued here (the
+    command checks the final configuration once, :func:`cmd_simulate`).
 
     Raises:
         InputError, ConfigError, ParameterError: A bad option or file.
     """
     from .scenarios import get_scenario
 
-    if args.config is not None:
-        if not args.config.is_file():
-            raise InputError(f"--config {args.config}: no such configuration file")
-        from .config import load_config
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StiffnessWarning)
+        if args.config is not None:
+            if not args.config.is_file():
+                raise InputError(f"--config {args.config}: no such configuration file")
+            from .config import load_config
 
-        cfg = load_config(args.config)
-    else:
-        cfg = get_scenario(args.scenario or "paper")
-    for dest, (group, name) in _OVERRIDES.items():
-        value = getattr(args, dest, None)
-        if value is None:
-            continue
+            cfg = load_config(args.config)
+        else:
+            cfg = get_scenario(args.scenario or "paper")
+        given = option_overrides(args)
         try:
-            params = replace(getattr(cfg, group), **{name: value})
+            return cfg.with_overrides({field: value for field, (_, value) in given.items()})
         except ParameterError as exc:
-            raise InputError(f"{_option(dest)} {value!r}: {exc}") from exc
-        cfg = replace(cfg, **{group: params})
-    if getattr(args, "urdf", None) is not None:
-        cfg = replace(cfg, model_path=str(args.urdf))
-    return cfg
+            if exc.field in given:
+                raise InputError(f"{given[exc.field][0]}: {exc}") from exc
+            options = ", ".join(dict.fromkeys(option for option, _ in given.values()))
+            raise InputError(f"{exc} (with {options})") from exc
 
 
 def _check_optional(figures: bool, animation: bool) -> None:
@@ -413,6 +479,11 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if out_dir.exists() and not out_dir.is_dir():
         raise InputError(f"--out {out_dir}: exists and is not a folder")
     hopper = cfg.load_model()
+    from .scenarios import step_size_warning
+
+    advice = step_size_warning(cfg, hopper)
+    if advice is not None:
+        print(f"{_PROG}: warning: {advice}", file=sys.stderr)
     out_dir.mkdir(parents=True, exist_ok=True)
     say: Callable[[str], None] = (lambda _msg: None) if args.quiet else print
 

@@ -7,6 +7,10 @@ for a run that went wrong), so ``except ValueError`` keeps working.
 
 from __future__ import annotations
 
+import difflib
+import json
+import math
+from collections.abc import Iterable
 from typing import Any
 
 
@@ -20,12 +24,23 @@ class ParameterError(HopperpinError, ValueError):
     Attributes:
         field: Name of the offending field (dotted for nested ones).
         value: The offending value.
+        reason: What is wrong, without the field and the value (for example
+            ``"must be >= 0.0 [N/m]"``), so that a caller can name the field its
+            own way; ``None`` if the error did not say.
     """
 
-    def __init__(self, message: str, *, field: str | None = None, value: Any = None) -> None:
+    def __init__(
+        self,
+        message: str,
+        *,
+        field: str | None = None,
+        value: Any = None,
+        reason: str | None = None,
+    ) -> None:
         super().__init__(message)
         self.field = field
         self.value = value
+        self.reason = reason
 
 
 class ConfigError(ParameterError):
@@ -36,10 +51,24 @@ class ConfigError(ParameterError):
     """
 
     def __init__(
-        self, message: str, *, path: str | None = None, field: str | None = None, value: Any = None
+        self,
+        message: str,
+        *,
+        path: str | None = None,
+        field: str | None = None,
+        value: Any = None,
+        reason: str | None = None,
     ) -> None:
-        super().__init__(message, field=field, value=value)
+        super().__init__(message, field=field, value=value, reason=reason)
         self.path = path
+
+
+class StiffnessWarning(UserWarning):
+    """The physics step is too large for the stiffest contact mode.
+
+    Issued by :func:`hopperpin.scenarios.check_step_size`; the message gives
+    the largest step that keeps the rule.
+    """
 
 
 class ModelError(HopperpinError, ValueError):
@@ -96,3 +125,51 @@ class MissingOptionalDependency(HopperpinError, ImportError):
         )
         self.package = package
         self.extra = extra
+
+
+# --------------------------------------------------------------------------- message helpers
+def format_value(value: Any, limit: int = 80) -> str:
+    """A value as an error message shows it: as a TOML literal, long ones abbreviated.
+
+    Booleans read ``true``/``false`` and strings are double-quoted, as in a
+    configuration file or a ``--set`` option; tables read ``{...}``.
+    """
+    if isinstance(value, bool):
+        text = "true" if value else "false"
+    elif isinstance(value, float) and not math.isfinite(value):
+        text = "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    elif isinstance(value, str):
+        text = json.dumps(value, ensure_ascii=False)
+    elif isinstance(value, (list, tuple)):
+        text = "[" + ", ".join(format_value(x, limit) for x in value) + "]"
+    elif isinstance(value, dict):
+        text = "{...}"
+    else:
+        text = repr(value)
+    return text if len(text) <= limit else text[: limit - 20] + "..." + text[-10:]
+
+
+def type_name(value: Any) -> str:
+    """``a boolean``, ``an integer``, ``a string``, ``an array``, ... for an error message."""
+    names = {bool: "a boolean", int: "an integer", float: "a float", str: "a string"}
+    for kind, name in names.items():
+        if isinstance(value, kind):
+            return name
+    if isinstance(value, (list, tuple)):
+        return "an array"
+    if isinstance(value, dict):
+        return "a table"
+    return f"a {type(value).__name__}"
+
+
+def did_you_mean(word: str, known: Iterable[str], *, listing: str | None = None) -> str:
+    """``"; did you mean X?"`` if a known name is close to ``word``, and an optional listing.
+
+    Args:
+        word: The unknown name.
+        known: The names it may have meant.
+        listing: Appended as `` (listing)`` (for example the known names); ``None``: nothing.
+    """
+    close = difflib.get_close_matches(word, list(known), n=1)
+    hint = f"; did you mean {close[0]}?" if close else ""
+    return hint + (f" ({listing})" if listing else "")

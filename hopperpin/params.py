@@ -9,11 +9,18 @@ reason are stated at the field.
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, fields
-from typing import Any
+from typing import Any, get_type_hints
 
-from .exceptions import ParameterError
+from .exceptions import ParameterError, did_you_mean, format_value, type_name
+
+#: Time-stepping schemes of :class:`SimParams`.
+INTEGRATORS: tuple[str, ...] = ("semi_implicit_euler", "linearly_implicit_euler")
+
+#: Relative tolerance on ``SimParams.control_period`` being a whole multiple of ``dt``.
+CONTROL_PERIOD_RTOL = 1e-9
 
 
 def _param(
@@ -25,6 +32,7 @@ def _param(
     strict: bool = False,
     integer: bool = False,
     maximum: float | None = None,
+    optional: bool = False,
 ) -> Any:
     return field(
         default=default,
@@ -35,49 +43,116 @@ def _param(
             "strict": strict,
             "integer": integer,
             "maximum": maximum,
+            "optional": optional,
         },
     )
 
 
-def _validate(obj: Any) -> None:
-    """Check every field's type and range, from its metadata."""
-    name = type(obj).__name__
-    for f in fields(obj):
-        value = getattr(obj, f.name)
+def _choice(default: str, choices: tuple[str, ...]) -> Any:
+    return field(default=default, metadata={"choices": choices})
+
+
+@functools.cache
+def field_kinds(cls: type) -> dict[str, str]:
+    """Each field's kind, ``"float"``, ``"int"``, ``"bool"`` or ``"str"``, from its metadata
+    and type; fields of other types (nested parameter objects) are left out.
+
+    This, with each field's metadata (``unit``, ``minimum``, ``strict``,
+    ``maximum``, ``optional``, ``choices``), is the one schema of the parameters:
+    :func:`validate_fields` checks against it, and configuration files and
+    overrides (:meth:`hopperpin.scenarios.RunConfig.with_overrides`) go through it.
+    """
+    hints = get_type_hints(cls)
+    kinds: dict[str, str] = {}
+    for f in fields(cls):
         meta = f.metadata
         if meta.get("integer"):
-            if isinstance(value, bool) or not isinstance(value, int):
-                raise ParameterError(
-                    f"{name}.{f.name} must be an integer, got {value!r}", field=f.name, value=value
-                )
+            kinds[f.name] = "int"
         elif "unit" in meta:
-            if isinstance(value, bool) or not isinstance(value, (int, float)):
-                raise ParameterError(
-                    f"{name}.{f.name} must be a number, got {value!r}", field=f.name, value=value
-                )
-            if not math.isfinite(value):
-                raise ParameterError(
-                    f"{name}.{f.name} must be finite, got {value!r}", field=f.name, value=value
-                )
-        else:
+            kinds[f.name] = "float"
+        elif hints[f.name] is bool:
+            kinds[f.name] = "bool"
+        elif hints[f.name] is str:
+            kinds[f.name] = "str"
+    return kinds
+
+
+def validate_fields(obj: Any) -> None:
+    """Check every field of a parameter dataclass against its kind and metadata.
+
+    A float field takes an int (stored as a float) but never a boolean, and
+    must be finite; an int field takes an int only; a bool field a boolean; a
+    str field a string, one of its ``choices`` if it has them; an ``optional``
+    field also takes ``None``. Then the range: ``minimum`` (exclusive if
+    ``strict``) and ``maximum``.
+
+    Raises:
+        ParameterError: ``field`` the field's name, ``value`` the value and
+            ``reason`` what is wrong (for example ``must be >= 0.0 [N/m]``).
+    """
+    kinds = field_kinds(type(obj))
+    for f in fields(obj):
+        if f.name not in kinds:
             continue
-        lo = meta.get("minimum")
-        if lo is not None:
-            bad = value <= lo if meta.get("strict") else value < lo
-            if bad:
-                op = ">" if meta.get("strict") else ">="
-                raise ParameterError(
-                    f"{name}.{f.name} must be {op} {lo} [{meta['unit']}], got {value!r}",
-                    field=f.name,
-                    value=value,
-                )
-        hi = meta.get("maximum")
-        if hi is not None and value > hi:
-            raise ParameterError(
-                f"{name}.{f.name} must be <= {hi} [{meta['unit']}], got {value!r}",
-                field=f.name,
-                value=value,
+        value = getattr(obj, f.name)
+        if value is None and f.metadata.get("optional"):
+            continue
+        checked = _check_kind(obj, f.name, kinds[f.name], f.metadata, value)
+        if checked is not value:
+            object.__setattr__(obj, f.name, checked)
+
+
+def _fail(obj: Any, name: str, value: Any, reason: str) -> ParameterError:
+    return ParameterError(
+        f"{type(obj).__name__}.{name} = {format_value(value)}: {reason}",
+        field=name,
+        value=value,
+        reason=reason,
+    )
+
+
+def _check_kind(obj: Any, name: str, kind: str, meta: Any, value: Any) -> Any:
+    """``value`` checked against the field's kind and range; an int for a float made a float."""
+    unit = f" [{meta['unit']}]" if meta.get("unit") else ""
+    if kind == "bool":
+        if not isinstance(value, bool):
+            raise _fail(
+                obj, name, value, f"must be a boolean (true or false), not {type_name(value)}"
             )
+        return value
+    if kind == "str":
+        if not isinstance(value, str):
+            raise _fail(obj, name, value, f"must be a string, not {type_name(value)}")
+        choices = meta.get("choices")
+        if choices and value not in choices:
+            raise _fail(
+                obj,
+                name,
+                value,
+                "must be one of " + ", ".join(choices) + did_you_mean(value, choices),
+            )
+        return value
+    given = value
+    if kind == "int":
+        if isinstance(value, bool) or not isinstance(value, int):
+            raise _fail(obj, name, value, f"must be an integer{unit}, not {type_name(value)}")
+    else:
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise _fail(obj, name, value, f"must be a number{unit}, not {type_name(value)}")
+        if not isinstance(value, float):
+            try:
+                value = float(value)
+            except OverflowError:
+                raise _fail(obj, name, value, f"is too large for a float{unit}") from None
+        if not math.isfinite(value):
+            raise _fail(obj, name, value, f"must be finite{unit}")
+    lo = meta.get("minimum")
+    if lo is not None and (value <= lo if meta.get("strict") else value < lo):
+        raise _fail(obj, name, given, f"must be {'>' if meta.get('strict') else '>='} {lo}{unit}")
+    hi = meta.get("maximum")
+    if hi is not None and value > hi:
+        raise _fail(obj, name, given, f"must be <= {hi}{unit}")
+    return value
 
 
 @dataclass(frozen=True)
@@ -99,7 +174,7 @@ class GroundParams:
     |f_x|/f_z of about 0.3 that a 1 m/s hop needs, so the gait is not friction-limited."""
 
     def __post_init__(self) -> None:
-        _validate(self)
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
@@ -200,7 +275,7 @@ class ControllerParams:
     40-80 N eq. (22) was 5-10 cm outside the foot in every stance)."""
 
     def __post_init__(self) -> None:
-        _validate(self)
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
@@ -234,10 +309,7 @@ class FlightPlan:
     """Time before the predicted touchdown over which the landing match is blended in [s]."""
 
     def __post_init__(self) -> None:
-        _validate(self)
-
-
-INTEGRATORS: tuple[str, ...] = ("semi_implicit_euler", "linearly_implicit_euler")
+        validate_fields(self)
 
 
 @dataclass(frozen=True)
@@ -246,13 +318,16 @@ class SimParams:
 
     dt: float = _param(1.0e-4, "dt", "s", minimum=0.0, strict=True)
     """Physics step [s]. Chosen from the convergence study (see docs)."""
-    control_decimation: int = _param(1, "", "1", minimum=1, integer=True)
-    """Control period as a whole number of physics steps; torques are held in between."""
+    control_period: float | None = _param(None, "", "s", minimum=0.0, strict=True, optional=True)
+    """Control period [s]: the controller runs every ``control_period`` seconds and its
+    torques are held in between. A whole multiple of ``dt`` (to a relative 1e-9); ``None``
+    (the default): the controller runs at every physics step. Kept in seconds when ``dt``
+    changes, so a ``dt`` it is not a multiple of is refused."""
     duration: float = _param(20.0, "", "s", minimum=0.0, strict=True)
     """Simulated time [s]."""
     log_every: int = _param(10, "", "1", minimum=1, integer=True)
     """Record one sample every this many physics steps (1 records every step)."""
-    integrator: str = "semi_implicit_euler"
+    integrator: str = _choice("semi_implicit_euler", INTEGRATORS)
     """Time-stepping scheme, one of ``INTEGRATORS``."""
     fall_hip_height: float = _param(0.25, "", "m")
     """The run ends with status ``fell`` if the hip drops below this height [m]."""
@@ -260,18 +335,25 @@ class SimParams:
     """... or if the body pitches beyond this angle [rad]."""
 
     def __post_init__(self) -> None:
-        _validate(self)
-        if self.integrator not in INTEGRATORS:
-            raise ParameterError(
-                f"SimParams.integrator must be one of {list(INTEGRATORS)}, got {self.integrator!r}",
-                field="integrator",
-                value=self.integrator,
-            )
+        validate_fields(self)
+        period = self.control_period
+        if period is not None:
+            ratio = period / self.dt
+            n = round(ratio)
+            if n < 1 or abs(period - n * self.dt) > CONTROL_PERIOD_RTOL * period:
+                raise _fail(
+                    self,
+                    "control_period",
+                    period,
+                    f"must be a whole multiple of dt = {self.dt!r} s (it is {ratio:.6g} times dt)",
+                )
 
     @property
-    def control_period(self) -> float:
-        """Control period [s]."""
-        return self.dt * self.control_decimation
+    def control_decimation(self) -> int:
+        """Physics steps per control period: ``round(control_period / dt)``, 1 if ``None``."""
+        if self.control_period is None:
+            return 1
+        return round(self.control_period / self.dt)
 
     @property
     def n_steps(self) -> int:

@@ -2,15 +2,31 @@
 
 A :class:`RunConfig` holds everything a run needs (model, ground, controller,
 simulation settings, initial state); :meth:`RunConfig.run` performs it. The
-scenarios are RunConfigs under a name; configuration files (TOML, see
-:mod:`hopperpin.config`) produce the same object.
+scenarios are RunConfigs under a name.
+
+Every field of a RunConfig has a dotted name (``sim.duration``,
+``ground.normal_stiffness``, ``initial.q``, ``model.path``, ``name``, ...;
+:meth:`RunConfig.field_names` lists them), and :meth:`RunConfig.with_overrides`
+sets any of them by that name. It is the one way a run is changed: the Python
+API, configuration files (TOML, :mod:`hopperpin.config`) and the command
+line's options all go through it, so they take the same values and give the
+same errors. The schema is the parameter objects' own (their field types and
+metadata, :func:`hopperpin.params.validate_fields`).
+
+:func:`check_step_size` warns when the physics step is too large for the
+stiffest contact mode; :meth:`RunConfig.with_overrides` runs it whenever an
+override changes the step, the integrator, the ground or the model.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
-from dataclasses import asdict, dataclass, field, replace
+import numbers
+import os
+import sys
+import warnings
+from collections.abc import Callable, Mapping
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Any
 
 import numpy as np
@@ -18,9 +34,23 @@ import numpy as np
 from .control.base import Controller
 from .control.hopping import HoppingController
 from .control.passive import JointHold, ZeroTorque
-from .exceptions import ParameterError
-from .model import HopperModel, load_model
-from .params import ControllerParams, FlightPlan, GroundParams, SimParams
+from .exceptions import (
+    ConfigError,
+    ModelError,
+    ParameterError,
+    StiffnessWarning,
+    did_you_mean,
+    format_value,
+    type_name,
+)
+from .model import COORDINATE_NAMES, HopperModel, load_model
+from .params import (
+    ControllerParams,
+    FlightPlan,
+    GroundParams,
+    SimParams,
+    validate_fields,
+)
 from .results import SimResult
 from .sim import simulate
 
@@ -29,6 +59,12 @@ PAPER_INITIAL_Q: tuple[float, ...] = (0.0, 0.5, 0.0, math.pi / 6, -math.pi / 3, 
 
 #: Controller kinds a RunConfig can name.
 CONTROLLERS: tuple[str, ...] = ("hopping", "hold", "zero")
+
+
+_STATE_UNITS = {
+    "q": "[m, m, rad, rad, rad, rad]",
+    "v": "[m/s, m/s, rad/s, rad/s, rad/s, rad/s]",
+}
 
 
 @dataclass(frozen=True)
@@ -40,18 +76,39 @@ class InitialState:
 
     def __post_init__(self) -> None:
         for name in ("q", "v"):
-            value = getattr(self, name)
-            if len(value) != 6 or not all(
-                isinstance(x, (int, float)) and not isinstance(x, bool) and math.isfinite(x)
-                for x in value
-            ):
-                raise ParameterError(
-                    f"InitialState.{name} must be 6 finite numbers, got {value!r}",
-                    field=name,
-                    value=value,
-                )
-        object.__setattr__(self, "q", tuple(float(x) for x in self.q))
-        object.__setattr__(self, "v", tuple(float(x) for x in self.v))
+            object.__setattr__(self, name, self._vector(name, getattr(self, name)))
+
+    def _vector(self, name: str, value: Any) -> tuple[float, ...]:
+        shape = (
+            f"must be an array of 6 numbers ({', '.join(COORDINATE_NAMES)}) {_STATE_UNITS[name]}"
+        )
+
+        def fail(reason: str) -> ParameterError:
+            return ParameterError(
+                f"InitialState.{name} = {format_value(value)}: {reason}",
+                field=name,
+                value=value,
+                reason=reason,
+            )
+
+        if isinstance(value, np.ndarray):
+            value = value.tolist()
+        if not isinstance(value, (list, tuple)):
+            raise fail(f"{shape}, not {type_name(value)}")
+        if len(value) != 6:
+            raise fail(f"{shape}, not {len(value)} values")
+        out = []
+        for i, x in enumerate(value):
+            if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
+                raise fail(f"{shape}; element {i} ({COORDINATE_NAMES[i]}) is {type_name(x)}")
+            try:
+                xf = float(x)
+            except OverflowError:
+                xf = math.inf
+            if not math.isfinite(xf):
+                raise fail(f"{shape}; element {i} ({COORDINATE_NAMES[i]}) is not finite")
+            out.append(xf)
+        return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -66,7 +123,7 @@ class RunConfig:
     """
 
     name: str = "paper"
-    controller_kind: str = "hopping"
+    controller_kind: str = field(default="hopping", metadata={"choices": CONTROLLERS})
     model_path: str | None = None
     ground: GroundParams = field(default_factory=GroundParams)
     controller: ControllerParams = field(default_factory=ControllerParams)
@@ -75,13 +132,25 @@ class RunConfig:
     initial: InitialState = field(default_factory=InitialState)
 
     def __post_init__(self) -> None:
-        if self.controller_kind not in CONTROLLERS:
-            raise ParameterError(
-                f"RunConfig.controller_kind must be one of {list(CONTROLLERS)}, "
-                f"got {self.controller_kind!r}",
-                field="controller_kind",
-                value=self.controller_kind,
-            )
+        validate_fields(self)
+        path = self.model_path
+        if path is None:
+            return
+        if isinstance(path, os.PathLike):
+            path = os.fspath(path)
+            object.__setattr__(self, "model_path", path)
+        if not isinstance(path, str):
+            reason = f"must be a string (a URDF file), not {type_name(path)}"
+        elif not path:
+            reason = "must name a URDF file"
+        else:
+            return
+        raise ParameterError(
+            f"RunConfig.model_path = {format_value(path)}: {reason}",
+            field="model_path",
+            value=path,
+            reason=reason,
+        )
 
     def load_model(self) -> HopperModel:
         """The robot model this run uses."""
@@ -122,8 +191,254 @@ class RunConfig:
         )
 
     def with_changes(self, **changes: Any) -> RunConfig:
-        """A copy with some top-level fields replaced."""
+        """A copy with some top-level fields replaced (``dataclasses.replace``).
+
+        :meth:`with_overrides` sets single fields by their dotted names, with
+        the checks of a configuration file; prefer it.
+        """
         return replace(self, **changes)
+
+    @classmethod
+    def field_names(cls) -> tuple[str, ...]:
+        """Every dotted field name :meth:`with_overrides` takes, in the order of the fields.
+
+        ``name``, ``controller_kind``, ``model.path``, then ``ground.*``,
+        ``controller.*``, ``flight_plan.*``, ``sim.*`` and ``initial.q``,
+        ``initial.v``.
+        """
+        return tuple(_FIELDS)
+
+    def with_overrides(
+        self, overrides: Mapping[str, Any], *, source: str | None = None
+    ) -> RunConfig:
+        """A copy with fields set by their dotted names.
+
+        ``cfg.with_overrides({"sim.duration": 3, "ground.normal_stiffness": 2e4})``.
+        Each value is checked as a configuration file's is, by the parameter
+        objects themselves: an int is accepted (and stored as a float) where a
+        float belongs, a boolean is never taken for a number, strings and
+        booleans must be such, and the ranges are the fields' own. The other
+        fields keep their values; in particular ``sim.control_period`` stays in
+        seconds when ``sim.dt`` changes, so a ``dt`` it is not a whole multiple
+        of is refused. A ``model.path`` is loaded to check it. When the step,
+        the integrator, the ground or the model changes, :func:`check_step_size`
+        runs on the result.
+
+        Args:
+            overrides: Dotted field name -> value (see :meth:`field_names`).
+            source: Where the overrides come from: a file's path makes every
+                error a :class:`~hopperpin.exceptions.ConfigError` naming it.
+
+        Returns:
+            The new RunConfig (``self`` is unchanged).
+
+        Raises:
+            ParameterError: An unknown name (with the closest known one), a
+                value of the wrong type or out of range. ``field`` is the dotted
+                name, ``value`` the value, and the message reads
+                ``<field> = <value>: <reason>``; a
+                :class:`~hopperpin.exceptions.ConfigError` with ``path=source``
+                (and the message prefixed by it) when ``source`` is given.
+
+        Warns:
+            StiffnessWarning: The new step is too large for the ground on the
+                foot's mass (see :func:`check_step_size`).
+        """
+        if not isinstance(overrides, Mapping):
+            raise TypeError(f"overrides must be a mapping of dotted names, not {overrides!r}")
+        top: dict[str, Any] = {}
+        groups: dict[str, dict[str, Any]] = {}
+        for name, value in overrides.items():
+            target = _FIELDS.get(name) if isinstance(name, str) else None
+            if target is None:
+                raise _override_error(str(name), value, _unknown_field(str(name)), source)
+            group, attr = target
+            if group is None:
+                top[attr] = value
+            else:
+                groups.setdefault(group, {})[attr] = value
+        for group, changes in groups.items():
+            try:
+                top[group] = replace(getattr(self, group), **changes)
+            except ParameterError as exc:
+                raise _override_error(
+                    f"{group}.{exc.field}", exc.value, exc.reason or str(exc), source
+                ) from None
+        try:
+            cfg = replace(self, **top)
+        except ParameterError as exc:
+            dotted = "model.path" if exc.field == "model_path" else str(exc.field)
+            raise _override_error(dotted, exc.value, exc.reason or str(exc), source) from None
+        if any(n in _STEP_INPUTS or str(n).partition(".")[0] in _STEP_INPUTS for n in overrides):
+            try:
+                hopper = cfg.load_model()
+            except ModelError as exc:
+                raise _override_error(
+                    "model.path", cfg.model_path, f"cannot load the model: {exc}", source
+                ) from exc
+            check_step_size(cfg, hopper, source=source, stacklevel=None)
+        return cfg
+
+
+#: Dotted field name -> (group attribute or None, field attribute).
+_FIELDS: dict[str, tuple[str | None, str]] = {
+    "name": (None, "name"),
+    "controller_kind": (None, "controller_kind"),
+    "model.path": (None, "model_path"),
+}
+for _group, _cls in (
+    ("ground", GroundParams),
+    ("controller", ControllerParams),
+    ("flight_plan", FlightPlan),
+    ("sim", SimParams),
+    ("initial", InitialState),
+):
+    for _f in fields(_cls):
+        _FIELDS[f"{_group}.{_f.name}"] = (_group, _f.name)
+del _group, _cls, _f
+
+#: Fields that are gone, and what to give instead.
+_RENAMED = {
+    "sim.control_decimation": (
+        "is no longer a field: give sim.control_period, the control period in seconds "
+        "(control_decimation times sim.dt)"
+    ),
+}
+
+#: Overrides after which the step-size check runs: these groups and fields.
+_STEP_INPUTS = frozenset({"ground", "sim.dt", "sim.integrator", "model.path"})
+
+
+def _unknown_field(name: str) -> str:
+    """Why ``name`` is not a field, with the closest field name."""
+    if name in _RENAMED:
+        return _RENAMED[name]
+    group, dot, _ = name.partition(".")
+    in_group = [n for n in _FIELDS if n.startswith(group + ".")]
+    if dot and in_group:
+        leaves = [n.partition(".")[2] for n in in_group]
+        return f"unknown field of {group}" + did_you_mean(
+            name, in_group, listing="fields of " + group + ": " + ", ".join(leaves)
+        )
+    if in_group:
+        return f"{name} is a group of fields, not one; give one of them, e.g. {in_group[0]}"
+    prefixes = [n.partition(".")[0] for n in _FIELDS]
+    shown = dict.fromkeys(
+        n if prefixes.count(n.partition(".")[0]) == 1 else n.partition(".")[0] + ".*"
+        for n in _FIELDS
+    )
+    return "unknown field" + did_you_mean(name, _FIELDS, listing="fields: " + ", ".join(shown))
+
+
+def _override_error(field: str, value: Any, reason: str, source: str | None) -> ParameterError:
+    """``<field> = <value>: <reason>``, as a ConfigError naming ``source`` if given."""
+    message = f"{field} = {format_value(value)}: {reason}"
+    if source is None:
+        return ParameterError(message, field=field, value=value, reason=reason)
+    return ConfigError(f"{source}: {message}", path=source, field=field, value=value, reason=reason)
+
+
+# --------------------------------------------------------------------------- step size
+#: Largest dt * omega accepted without a warning (omega: stiffest contact mode).
+MAX_DT_OMEGA = 0.5
+#: Largest dt * D / m accepted without a warning (ground damping rate).
+MAX_DT_DAMPING_RATE = 1.0
+
+
+def step_size_warning(cfg: RunConfig, hopper: HopperModel | None = None) -> str | None:
+    """The text of :func:`check_step_size`'s warning for ``cfg``, or ``None`` if the step is fine.
+
+    The command line prints it as one line; :func:`check_step_size` issues it as
+    a :class:`~hopperpin.exceptions.StiffnessWarning`.
+    """
+    if cfg.sim.integrator == "linearly_implicit_euler":
+        return None
+    hopper = hopper or cfg.load_model()
+    m = hopper.link_masses["foot"]
+    g = cfg.ground
+    dt = cfg.sim.dt
+    problems = []
+    for label, K, D, ks, ds in (
+        ("normal", g.normal_stiffness, g.normal_damping, "K_n", "D_n"),
+        ("tangential", g.tangential_stiffness, g.tangential_damping, "K_t", "D_t"),
+    ):
+        omega = math.sqrt(K / m)
+        rate = D / m
+        largest = min(MAX_DT_OMEGA / omega if omega > 0 else math.inf, MAX_DT_DAMPING_RATE / rate)
+        if dt * omega > MAX_DT_OMEGA:
+            problems.append(
+                (
+                    largest,
+                    f"{label} contact mode: dt * sqrt({ks} / m_foot) = {dt * omega:.3g} "
+                    f"> {MAX_DT_OMEGA}" + (" (unstable above 2)" if dt * omega >= 2.0 else ""),
+                )
+            )
+        if dt * rate > MAX_DT_DAMPING_RATE:
+            problems.append(
+                (
+                    largest,
+                    f"{label} ground damping: dt * {ds} / m_foot = {dt * rate:.3g} "
+                    f"> {MAX_DT_DAMPING_RATE}",
+                )
+            )
+    if not problems:
+        return None
+    advice = min(p[0] for p in problems)
+    return (
+        f"sim.dt = {dt!r} s is too large for the ground on a {m:g} kg foot: "
+        + "; ".join(p[1] for p in problems)
+        + f". The results may be inaccurate or diverge; use sim.dt <= {advice:.3g} s."
+    )
+
+
+def check_step_size(
+    cfg: RunConfig,
+    hopper: HopperModel | None = None,
+    *,
+    source: str | None = None,
+    stacklevel: int | None = 1,
+) -> None:
+    """Warn if ``cfg.sim.dt`` is too large for the stiffest contact mode.
+
+    While a foot point is on the ground, the foot (mass m_foot, the lightest
+    body the ground pushes on) sits on the ground's spring and damper: a mode
+    of frequency omega = sqrt(K / m_foot) and damping rate D / m_foot, in the
+    normal (K_n, D_n) and the tangential (K_t, D_t) direction. Semi-implicit
+    Euler is stable for dt * omega < 2; for accuracy the rule is
+    dt * omega <= 0.5 and dt * D / m_foot <= 1. The linearly implicit
+    integrator treats these modes implicitly, so no warning is given for it.
+
+    Args:
+        cfg: The run configuration.
+        hopper: Its model (for m_foot); loaded from ``cfg`` if ``None``.
+        source: What the message names as the origin (a file), if anything.
+        stacklevel: Which frame the warning points at: 1 is the caller of this
+            function, 2 its caller, and so on; ``None``: the first caller
+            outside hopperpin.
+
+    Warns:
+        StiffnessWarning: The rule is broken; the message gives the largest
+            dt that keeps it.
+    """
+    message = step_size_warning(cfg, hopper)
+    if message is None:
+        return
+    if stacklevel is None:
+        stacklevel = _first_outside_package()
+    where = f"{source}: " if source else ""
+    warnings.warn(where + message, StiffnessWarning, stacklevel=stacklevel + 1)
+
+
+def _first_outside_package() -> int:
+    """The stacklevel, counted from the caller of this function's caller, of the first
+    frame outside the hopperpin package."""
+    package = os.path.dirname(os.path.abspath(__file__)) + os.sep
+    frame = sys._getframe(2)
+    level = 1
+    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(package):
+        frame = frame.f_back
+        level += 1
+    return level
 
 
 def _paper() -> RunConfig:
@@ -158,13 +473,15 @@ def get_scenario(name: str) -> RunConfig:
     """The RunConfig of a shipped scenario.
 
     Raises:
-        ParameterError: No scenario has that name.
+        ParameterError: No scenario has that name (``field`` is ``"scenario"``).
     """
-    try:
+    if isinstance(name, str) and name in SCENARIOS:
         return SCENARIOS[name]()
-    except KeyError:
-        raise ParameterError(
-            f"unknown scenario {name!r}; available: {', '.join(SCENARIOS)}",
-            field="scenario",
-            value=name,
-        ) from None
+    if isinstance(name, str):
+        reason = "unknown scenario" + did_you_mean(name, SCENARIOS) + "; available: "
+        reason += ", ".join(SCENARIOS)
+    else:
+        reason = f"must be a string naming a scenario, not {type_name(name)}"
+    raise ParameterError(
+        f"scenario = {format_value(name)}: {reason}", field="scenario", value=name, reason=reason
+    )

@@ -36,7 +36,7 @@ ALLOWED: dict[str, set[str]] = {
     "sim": {"contact", "control", "exceptions", "model", "params", "results", "derived"},
     "batch": {"contact", "control", "exceptions", "model", "params", "results", "derived", "sim"},
     "scenarios": {"control", "exceptions", "model", "params", "results", "sim"},
-    "config": {"control", "exceptions", "model", "params", "scenarios"},
+    "config": {"exceptions", "model", "params", "scenarios"},
     "plots": {"exceptions", "model", "results", "metrics", "zmp", "control"},
     "viz": {"exceptions", "model", "results"},
 }

@@ -11,10 +11,10 @@ from pathlib import Path
 import pytest
 
 import hopperpin.config
-from hopperpin import ConfigError, ParameterError, default_urdf_path
-from hopperpin.config import StiffnessWarning, check_step_size, dump_config, load_config
+from hopperpin import ConfigError, ParameterError, StiffnessWarning, default_urdf_path
+from hopperpin.config import dump_config, load_config
 from hopperpin.params import ControllerParams, FlightPlan, GroundParams, SimParams
-from hopperpin.scenarios import SCENARIOS, InitialState, RunConfig, get_scenario
+from hopperpin.scenarios import SCENARIOS, InitialState, RunConfig, check_step_size, get_scenario
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
@@ -80,7 +80,7 @@ def test_dump_then_load_round_trips_every_field_changed(tmp_path: Path) -> None:
         ),
         sim=SimParams(
             dt=2.5e-5,
-            control_decimation=7,
+            control_period=7 * 2.5e-5,
             duration=1e-3,
             log_every=3,
             fall_hip_height=-1.0,
@@ -145,22 +145,25 @@ def test_controller_kind_and_its_short_form(tmp_path: Path) -> None:
 
 def test_control_period_gives_the_decimation(tmp_path: Path) -> None:
     cfg = load_config(write(tmp_path, "[sim]\ndt = 1e-4\ncontrol_period = 3e-4\n"))
+    assert cfg.sim.control_period == 3e-4
     assert cfg.sim.control_decimation == 3  # 3e-4 / 1e-4 = 2.9999999999999996
     cfg = load_config(write(tmp_path, "[sim]\ncontrol_period = 0.001\n"))  # dt of the base
     assert cfg.sim.control_decimation == 10
-    assert cfg.sim.control_period == pytest.approx(1e-3)
+    assert load_config(write(tmp_path, "")).sim.control_period is None
 
 
 @pytest.mark.parametrize("period", ["1.5e-4", "5e-5", "1.0000001e-3"])
 def test_control_period_must_be_a_whole_multiple_of_dt(tmp_path: Path, period: str) -> None:
     err = load_error(write(tmp_path, f"[sim]\ndt = 1e-4\ncontrol_period = {period}\n"))
     assert err.field == "sim.control_period"
-    assert "whole multiple of sim.dt" in str(err)
+    assert err.value == float(period)
+    assert "whole multiple of dt = 0.0001 s" in str(err)
 
 
-def test_control_period_and_decimation_together_are_refused(tmp_path: Path) -> None:
-    err = load_error(write(tmp_path, "[sim]\ncontrol_period = 1e-3\ncontrol_decimation = 10\n"))
-    assert err.field == "sim.control_period"
+def test_control_decimation_is_refused_for_control_period(tmp_path: Path) -> None:
+    err = load_error(write(tmp_path, "[sim]\ncontrol_decimation = 10\n"))
+    assert err.field == "sim.control_decimation"
+    assert "give sim.control_period" in str(err)
 
 
 def test_relative_model_path_is_resolved_against_the_file(tmp_path: Path, monkeypatch) -> None:
@@ -259,7 +262,7 @@ def test_error_names_file_field_and_value(tmp_path: Path) -> None:
         ('[flight_plan]\nretraction = "a"\n', "flight_plan.retraction", "a string"),
         ("[sim]\ndt = -1e-4\n", "sim.dt", "must be > 0.0 [s]"),
         ("[sim]\nlog_every = 10.0\n", "sim.log_every", "must be an integer"),
-        ("[sim]\ncontrol_decimation = 0\n", "sim.control_decimation", ">= 1"),
+        ("[sim]\ncontrol_decimation = 0\n", "sim.control_decimation", "no longer a field"),
         ("[sim]\ncontrol_period = -1e-3\n", "sim.control_period", "> 0.0"),
         ('[sim]\nintegrator = "rk4"\n', "sim.integrator", "semi_implicit_euler"),
         ("[sim]\nintegrator = 4\n", "sim.integrator", "must be a string"),
@@ -278,12 +281,16 @@ def test_error_names_file_field_and_value(tmp_path: Path) -> None:
         (
             "[ground]\nnormal_stifness = 5e4\n",
             "ground.normal_stifness",
-            "unknown key in [ground]; did you mean normal_stiffness?",
+            "unknown field of ground; did you mean ground.normal_stiffness?",
         ),
-        ("[sim]\ncontrol_periode = 1e-3\n", "sim.control_periode", "did you mean control_period?"),
+        (
+            "[sim]\ncontrol_periode = 1e-3\n",
+            "sim.control_periode",
+            "did you mean sim.control_period?",
+        ),
         ("[grond]\nnormal_stiffness = 5e4\n", "grond", "unknown table; did you mean [ground]?"),
         ("[flightplan]\nretraction = 0.1\n", "flightplan", "did you mean [flight_plan]?"),
-        ("[ground.extra]\nx = 1\n", "ground.extra", "unknown key"),
+        ("[ground.extra]\nx = 1\n", "ground.extra", "unknown field of ground"),
         ('senario = "drop"\n', "senario", "unknown top-level key; did you mean scenario?"),
         ("zzz = 1\n", "zzz", "known: scenario, name, controller_kind"),
     ],
@@ -369,7 +376,8 @@ def test_parameters_are_validated_when_built(cls, field, value, words) -> None:
         cls(**{field: value})
     assert info.value.field == field
     assert f"{cls.__name__}.{field}" in str(info.value)
-    assert repr(value) in str(info.value)
+    assert info.value.value is value
+    assert str(value) in str(info.value)
 
 
 @pytest.mark.parametrize(

@@ -12,8 +12,15 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from hopperpin import ConfigError, FrameNotFound, ModelError, ResultsFormatError, load_model
-from hopperpin.config import StiffnessWarning, load_config
+from hopperpin import (
+    ConfigError,
+    FrameNotFound,
+    ModelError,
+    ResultsFormatError,
+    StiffnessWarning,
+    load_model,
+)
+from hopperpin.config import load_config
 from hopperpin.control.base import Phase
 from hopperpin.control.passive import JointHold
 from hopperpin.model import HopperModel, default_urdf_path

@@ -43,6 +43,8 @@ def _fields_of(table: str, cls: type) -> list[Field]:
     out = []
     for f in dataclasses.fields(cls):
         meta = f.metadata
+        if meta.get("optional"):
+            continue  # sim.control_period: drawn as a multiple of dt in valid_configs
         if meta.get("integer"):
             kind = "int"
         elif "unit" in meta:
@@ -158,7 +160,7 @@ def valid_configs(draw) -> tuple[str, dict[str, Any], dict[str, dict[str, Any]]]
     for f in chosen:
         tables.setdefault(f.table, {})[f.name] = draw(valid_value(f))
     sim = tables.get("sim", {})
-    if "control_decimation" not in sim and draw(st.booleans()):
+    if draw(st.booleans()):
         dt = sim.get("dt", get_scenario(top.get("scenario", "paper")).sim.dt)
         sim["control_period"] = draw(st.integers(1, 50)) * float(dt)
         tables["sim"] = sim
@@ -183,8 +185,6 @@ def test_valid_config_loads_with_its_values(doc) -> None:
         obj, base_obj = getattr(cfg, table), getattr(base, table)
         values = tables.get(table, {})
         for f in dataclasses.fields(obj):
-            if f.name == "control_decimation" and "control_period" in values:
-                continue
             expected = values.get(f.name, getattr(base_obj, f.name))
             assert getattr(obj, f.name) == expected, f"{table}.{f.name}"
     if "control_period" in tables.get("sim", {}):
@@ -259,7 +259,7 @@ def invalid_configs(draw) -> tuple[str, str]:
     if how == "value":
         f = draw(st.sampled_from(FIELDS))
         tables.setdefault(f.table, {})[f.name] = draw(invalid_value(f))
-        if f.table == "sim" and f.name in ("dt", "control_decimation"):
+        if f.table == "sim" and f.name == "dt":
             tables["sim"].pop("control_period", None)
         bad = f"{f.table}.{f.name}"
     elif how == "unknown key":
