@@ -29,13 +29,14 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 import textwrap
 import time
 import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
 
 if sys.version_info >= (3, 11):
     import tomllib
@@ -50,6 +51,7 @@ from .exceptions import (
     ParameterError,
     ResultsFormatError,
     StiffnessWarning,
+    did_you_mean,
 )
 from .params import INTEGRATORS
 
@@ -105,11 +107,82 @@ class InputError(HopperpinError, ValueError):
 
 
 # --------------------------------------------------------------------------- parser
-def build_parser() -> argparse.ArgumentParser:
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser that takes no abbreviated option and says a usage error in one line.
+
+    The line names the bad option or word, with the closest known one.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+        #: The subcommands' parsers, by name (set by :func:`build_parser`).
+        self.commands: dict[str, _Parser] = {}
+
+    def option_strings(self) -> list[str]:
+        """Every option this parser takes (``--duration``, ``-q``, ...)."""
+        return [s for action in self._actions for s in action.option_strings]
+
+    def value_options(self) -> set[str]:
+        """The options that take a value."""
+        return {s for action in self._actions if action.nargs != 0 for s in action.option_strings}
+
+    def error(self, message: str) -> NoReturn:
+        found = re.search(r"invalid choice: '?([^' ]*)'? \(choose from (.*)\)", message)
+        if found:
+            choices = [c.strip(" '") for c in found.group(2).split(",")]
+            message = message[: found.end(0)] + did_you_mean(found.group(1), choices)
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+    def unrecognized(self, extras: list[str]) -> NoReturn:
+        """Refuse the first argument this parser did not take, with the closest option."""
+        word = extras[0]
+        if word.startswith("-"):
+            name = word.partition("=")[0]
+            longer = [o for o in self.option_strings() if o.startswith(name)]
+            hint = f"; did you mean {' or '.join(longer)}?" if longer else ""
+            self.error(
+                f"unrecognized option {name}" + (hint or did_you_mean(name, self.option_strings()))
+            )
+        self.error(f"unexpected argument {word!r}")
+
+
+#: A command-line word that is a negative number (``-1e-4``, ``-.5``, ``-inf``).
+_NEGATIVE_NUMBER = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+
+def _attach_negative_values(parser: _Parser, argv: list[str]) -> list[str]:
+    """``--dt -1e-4`` as ``--dt=-1e-4``, so that a negative number is read as the option's
+    (bad) value; argparse would take ``-1e-4`` for an option and say the value is missing."""
+    takes_value = parser.value_options().union(
+        *(command.value_options() for command in parser.commands.values())
+    )
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        word = argv[i]
+        if word == "--":
+            return out + argv[i:]
+        nxt = argv[i + 1] if i + 1 < len(argv) else ""
+        if word in takes_value and _NEGATIVE_NUMBER.match(nxt):
+            try:
+                float(nxt)
+            except ValueError:
+                pass
+            else:
+                out.append(f"{word}={nxt}")
+                i += 2
+                continue
+        out.append(word)
+        i += 1
+    return out
+
+
+def build_parser() -> _Parser:
     """The argument parser of the ``hopperpin`` command."""
     from .scenarios import SCENARIOS
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog=_PROG,
         description=_para(
             "Model, simulate, control and show a planar one-legged hopping robot with a "
@@ -122,6 +195,7 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    parser.commands = sub.choices  # type: ignore[assignment]
 
     # simulate ----------------------------------------------------------------
     sim = sub.add_parser(
@@ -237,7 +311,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="playback speed, simulated seconds per second (default: 1, real time)",
     )
     anim.add_argument("--fps", type=float, default=30.0, help="frames per second (default: 30)")
-    anim.add_argument("--open", action="store_true", help="open the viewer in a web browser")
+    anim.add_argument(
+        "--open",
+        action="store_true",
+        help="open the viewer (or, with --html, the file written) in a web browser",
+    )
     anim.add_argument(
         "--no-wait", action="store_true", help="play at once, without waiting for a browser"
     )
@@ -274,8 +352,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         The exit code (see the module docstring).
     """
     parser = build_parser()
+    words = _attach_negative_values(parser, list(sys.argv[1:] if argv is None else argv))
     try:
-        args = parser.parse_args(None if argv is None else list(argv))
+        args, extras = parser.parse_known_args(words)
+        if extras:
+            parser.commands.get(args.command, parser).unrecognized(extras)
     except SystemExit as exc:  # --help, --version, or a usage error
         return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
     if args.command is None:
@@ -302,6 +383,10 @@ def main(argv: Sequence[str] | None = None) -> int:
 
 def _error(message: str) -> None:
     print(f"{_PROG}: error: {message}", file=sys.stderr)
+
+
+def _warn(message: str) -> None:
+    print(f"{_PROG}: warning: {message}", file=sys.stderr)
 
 
 def describe_error(exc: BaseException) -> str:
@@ -483,7 +568,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
 
     advice = step_size_warning(cfg, hopper)
     if advice is not None:
-        print(f"{_PROG}: warning: {advice}", file=sys.stderr)
+        _warn(advice)
     out_dir.mkdir(parents=True, exist_ok=True)
     say: Callable[[str], None] = (lambda _msg: None) if args.quiet else print
 
@@ -493,7 +578,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     finally:
         progress.close()
     code = _STATUS_EXIT.get(result.status, EXIT_RUN_FAILED)
-    say(f"{result.status}: {result.message}")
+    outcome = status_line(result)
+    if code == EXIT_OK:
+        say(outcome)
 
     written: list[Path] = []
     try:
@@ -518,11 +605,22 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if table:
         say(table)
     say(f"wrote {len(written)} files to {out_dir}")
-    if code == EXIT_INTERRUPTED:
-        _error(f"interrupted; the results so far are saved in {out_dir}")
-    elif code != EXIT_OK:
-        _error(f"{result.message}; the results so far are saved in {out_dir}")
+    if code != EXIT_OK:
+        print(f"{_PROG}: {outcome}; the results so far are saved in {out_dir}", file=sys.stderr)
     return code
+
+
+def status_line(result: Any) -> str:
+    """How a run ended, in one line: its message, led by its status unless it says it.
+
+    ``completed: simulated 20 s in 200000 steps``, ``diverged: the state became
+    non-finite at ...``, but ``the robot fell at ...`` and ``interrupted at ...``
+    as they are.
+    """
+    message = " ".join(str(result.message).split())
+    if re.search(rf"\b{re.escape(result.status)}\b", message):
+        return message
+    return f"{result.status}: {message}" if message else result.status
 
 
 def _summary(result: Any, cfg: Any, wall0: float, out_dir: Path) -> tuple[dict[str, Any], str]:
@@ -602,16 +700,45 @@ def cmd_animate(args: argparse.Namespace) -> int:
     if args.html is not None:
         path = viz.export_html(result, args.html, fps=args.fps)
         print(f"wrote {path}")
+        if args.open and not _open_in_browser(Path(path).resolve().as_uri()):
+            _warn(f"--open: no web browser could be opened here; open {path} in one yourself")
         return EXIT_OK
+    open_browser = args.open
+    if open_browser and not _browser_available():
+        _warn("--open: no web browser can be opened here; open the viewer's address yourself")
+        open_browser = False
     viz.replay(
         result,
         speed=args.speed,
         fps=args.fps,
-        open_browser=args.open,
+        open_browser=open_browser,
         wait_for_browser=not args.no_wait,
         keep_open=args.keep_open,
     )
     return EXIT_OK
+
+
+def _browser_available() -> bool:
+    """True if Python's :mod:`webbrowser` finds a browser to open a page in."""
+    import webbrowser
+
+    try:
+        webbrowser.get()
+    except webbrowser.Error:
+        return False
+    return True
+
+
+def _open_in_browser(url: str) -> bool:
+    """Open ``url`` in a web browser; False if none could be opened."""
+    import webbrowser
+
+    if not _browser_available():
+        return False
+    try:
+        return bool(webbrowser.open(url))
+    except webbrowser.Error:
+        return False
 
 
 # --------------------------------------------------------------------------- info

@@ -199,7 +199,10 @@ def test_interrupt_during_run_saves_results_so_far(
         ["simulate", "--scenario", "drop", "--duration", "0.5", "--out", str(out), "--no-animation"]
     )
     assert code == cli.EXIT_INTERRUPTED
-    assert "interrupted" in capsys.readouterr().err
+    captured = capsys.readouterr()
+    said = captured.out + captured.err
+    assert said.count("interrupted") == 1, said  # no "interrupted: interrupted at"
+    assert "interrupted at t = 0.1" in captured.err
     result = SimResult.load(out / "results.npz")
     assert result.status == "interrupted"
     assert result.t[-1] == pytest.approx(0.1)
@@ -324,3 +327,93 @@ def test_module_entry_point(tmp_path: Path) -> None:
     )
     assert proc.returncode == 0
     assert "nq=6" in proc.stdout
+
+
+# --------------------------------------------------------------------------- usage errors
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["simulate", "--dur", "1"], "unrecognized option --dur; did you mean --duration?"),
+        (["simulate", "--durtion", "1"], "unrecognized option --durtion; did you mean --duration?"),
+        (["simulate", "--no-fig"], "did you mean --no-figures?"),
+        (["simulat"], "did you mean simulate?"),
+        (["simulate", "--scenario", "dorp"], "did you mean drop?"),
+        (["animate", "x.npz", "--spede", "2"], "did you mean --speed?"),
+        (["simulate", "stray"], "unexpected argument 'stray'"),
+        (["--verison"], "did you mean --version?"),
+    ],
+)
+def test_usage_error_is_one_line_with_a_suggestion(
+    argv: list[str], words: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1, err
+    assert words in err
+    assert "--help" in err
+
+
+def test_negative_number_is_read_as_the_options_value(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code = simulate_bare("--scenario", "drop", "--dt", "-1e-4", "--out", str(tmp_path / "o"))
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "expected one argument" not in err
+    assert "--dt: sim.dt = -0.0001: must be > 0.0 [s]" in err
+    out = tmp_path / "neg"
+    args = ("--scenario", "in_place", "--desired-speed", "-.5", "--duration", "0.01")
+    assert simulate_bare(*args, "--out", str(out)) == 0
+    assert SimResult.load(out / "results.npz").meta["config"]["controller"]["desired_speed"] == -0.5
+
+
+def test_run_outcome_is_said_once(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    limp = ["--scenario", "drop", "--set", "controller_kind=zero", "--duration", "1"]
+    code = cli.main(
+        ["simulate", *limp, "--out", str(tmp_path / "o"), "--no-figures", "--no-animation"]
+    )
+    captured = capsys.readouterr()
+    assert code == 1
+    assert "fell" not in captured.out
+    lines = [line for line in captured.err.splitlines() if "fell" in line]
+    assert len(lines) == 1 and lines[0].count("fell") == 1, captured.err
+    assert "saved in" in lines[0]
+
+
+@pytest.mark.parametrize(
+    ("status", "message", "line"),
+    [
+        ("completed", "simulated 1 s in 10000 steps", "completed: simulated 1 s in 10000 steps"),
+        ("fell", "the robot fell at t = 0.5 s", "the robot fell at t = 0.5 s"),
+        ("interrupted", "interrupted at t = 0.1 s", "interrupted at t = 0.1 s"),
+        ("diverged", "the state became non-finite", "diverged: the state became non-finite"),
+    ],
+)
+def test_status_line_repeats_no_word(status: str, message: str, line: str) -> None:
+    from types import SimpleNamespace
+
+    assert cli.status_line(SimpleNamespace(status=status, message=message)) == line
+
+
+def test_open_without_a_browser_says_so(
+    drop_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    import webbrowser
+
+    from hopperpin import viz
+
+    def no_browser(*args: object, **kwargs: object) -> None:
+        raise webbrowser.Error("could not locate runnable browser")
+
+    monkeypatch.setattr(webbrowser, "get", no_browser)
+    seen: dict[str, object] = {}
+    monkeypatch.setattr(viz, "replay", lambda result, **kwargs: seen.update(kwargs))
+    assert cli.main(["animate", str(drop_run / "results.npz"), "--open", "--no-wait"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--open" in err[0] and "no web browser" in err[0]
+    assert seen["open_browser"] is False
+    page = tmp_path / "r.html"
+    assert cli.main(["animate", str(drop_run / "results.npz"), "--html", str(page), "--open"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--open" in err[0] and str(page) in err[0]
+    assert page.is_file()

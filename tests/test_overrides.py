@@ -186,7 +186,7 @@ def test_a_large_step_warns_wherever_it_comes_from(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("toml", "option", "setting", "field", "reason"),
     [
-        ("[sim]\ndt = -1e-4\n", ["--dt=-1e-4"], "sim.dt=-1e-4", "sim.dt", "must be > 0.0 [s]"),
+        ("[sim]\ndt = -1e-4\n", ["--dt", "-1e-4"], "sim.dt=-1e-4", "sim.dt", "must be > 0.0 [s]"),
         (
             "[sim]\nduration = true\n",
             None,
