@@ -697,6 +697,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
     from . import viz
 
     result = _load_results(args.results)
+    _check_replay_memory(result, args)
     if args.html is not None:
         path = viz.export_html(result, args.html, fps=args.fps)
         print(f"wrote {path}")
@@ -716,6 +717,41 @@ def cmd_animate(args: argparse.Namespace) -> int:
         keep_open=args.keep_open,
     )
     return EXIT_OK
+
+
+#: Memory per frame of a replay [bytes]: the live replay's frame schedule (48 measured) and
+#: the HTML export's recorded animation (11-12 kB measured with tracemalloc at 300-1000 fps
+#: on the drop scenario), with a margin; tests/test_cli.py holds them above the measurement.
+LIVE_FRAME_BYTES = 64
+HTML_FRAME_BYTES = 16_000
+
+
+def _check_replay_memory(result: Any, args: argparse.Namespace) -> None:
+    """Refuse a frame rate (or a slow speed) whose frames would not fit in memory.
+
+    Raises:
+        InputError: One line naming the option and the memory it would need.
+    """
+    from .memory import check_fits
+
+    t = result.t
+    span = float(t[-1] - t[0]) if len(t) else 0.0
+    if args.html is not None:
+        frames = math.floor(span * max(1, round(args.fps))) + 1
+        per_frame, what, option = HTML_FRAME_BYTES, "the HTML replay", f"--fps {args.fps:g}"
+        advice = "lower --fps"
+    else:
+        frames = span * args.fps / args.speed + 1
+        frames = math.floor(frames) if math.isfinite(frames) else frames
+        per_frame, what = LIVE_FRAME_BYTES, "the replay"
+        option = f"--fps {args.fps:g}" + (f" at --speed {args.speed:g}" if args.speed != 1 else "")
+        advice = "lower --fps or raise --speed"
+    try:
+        check_fits(
+            frames * per_frame, field=option, value=args.fps, what=f"{frames:.4g} frames of {what}"
+        )
+    except ParameterError as exc:
+        raise InputError(f"{option}: {exc.reason}; {advice}") from exc
 
 
 def _browser_available() -> bool:

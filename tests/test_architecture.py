@@ -29,6 +29,7 @@ ALLOWED: dict[str, set[str]] = {
     "dynamics": {"model"},
     "contact": {"params"},
     "zmp": set(),
+    "memory": {"exceptions"},
     "results": {"exceptions"},
     "control": {"control", "dynamics", "model", "params", "exceptions"},
     "derived": {"model", "params", "zmp"},

@@ -417,3 +417,106 @@ def test_open_without_a_browser_says_so(
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "--open" in err[0] and str(page) in err[0]
     assert page.is_file()
+
+
+# --------------------------------------------------------------------------- sizes from user input
+@pytest.mark.parametrize(
+    "extra", [["--fps", "1e9", "--html", "{tmp}/r.html"], ["--fps", "1e12"], ["--speed", "1e-300"]]
+)
+def test_replay_too_large_for_memory_is_refused_before_allocating(
+    drop_run: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    extra: list[str],
+) -> None:
+    from hopperpin import viz
+
+    def must_not_run(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the replay was started")
+
+    monkeypatch.setattr(viz, "replay", must_not_run)
+    monkeypatch.setattr(viz, "export_html", must_not_run)
+    argv = ["animate", str(drop_run / "results.npz"), *(a.format(tmp=tmp_path) for a in extra)]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert extra[0] in err[0] and "of memory" in err[0] and "available" in err[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def _peak_bytes(call) -> int:
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        call()
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def test_replay_memory_estimate_is_above_the_measured_cost(drop_run: Path, tmp_path: Path) -> None:
+    """The per-frame sizes the check uses hold the replay's real peak memory (tracemalloc),
+    measured as the growth between two frame rates so that fixed costs cancel."""
+    from hopperpin import viz
+
+    result = SimResult.load(drop_run / "results.npz")
+    span = result.t[-1] - result.t[0]
+    viz.export_html(result, tmp_path / "warm.html", fps=30)  # imports and caches
+    low, high = 400, 1600
+    grow = _peak_bytes(lambda: viz.export_html(result, tmp_path / "b.html", fps=high))
+    grow -= _peak_bytes(lambda: viz.export_html(result, tmp_path / "a.html", fps=low))
+    per_frame = grow / ((high - low) * span)
+    assert 0 < per_frame <= cli.HTML_FRAME_BYTES, per_frame
+    scene = viz.HopperScene.__new__(viz.HopperScene)  # the schedule needs only the samples
+    scene.result = result
+    n = 10**6
+    live = _peak_bytes(lambda: scene.sample_indices(n / span)) / n
+    assert 0 < live <= cli.LIVE_FRAME_BYTES, live
+
+
+def test_check_fits_refuses_what_the_memory_cannot_hold(monkeypatch: pytest.MonkeyPatch) -> None:
+    from hopperpin import ParameterError, memory
+
+    monkeypatch.setattr(memory, "available_memory", lambda: 2_000_000_000)
+    memory.check_fits(1.9e9, field="sim.duration", value=1e3, what="the log")
+    with pytest.raises(ParameterError) as info:
+        memory.check_fits(2.1e9, field="sim.duration", value=1e9, what="the log")
+    assert info.value.field == "sim.duration" and info.value.value == 1e9
+    assert str(info.value) == (
+        "sim.duration = 1000000000.0: the log would need about 2.1 GB of memory, "
+        "more than the 2 GB available"
+    )
+    monkeypatch.setattr(memory, "available_memory", lambda: None)
+    memory.check_fits(1e30, field="x", value=1, what="it")  # cannot tell: let it try
+    with pytest.raises(ParameterError, match="unboundedly many"):
+        memory.check_fits(float("inf"), field="x", value=1, what="it")
+
+
+def test_available_memory_is_a_plausible_size() -> None:
+    from hopperpin.memory import available_memory
+
+    free = available_memory()
+    assert free is None or 10**6 < free < 10**15
+
+
+def test_parameter_error_from_the_run_exits_2_in_one_line(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A size check inside the run (a ParameterError naming the field) is bad input."""
+    from hopperpin import ParameterError
+    from hopperpin.scenarios import RunConfig
+
+    def too_big(self: RunConfig, *args: object, **kwargs: object) -> None:
+        raise ParameterError(
+            "sim.duration = 1e9: the log would need about 5 TB of memory",
+            field="sim.duration",
+            value=1e9,
+        )
+
+    monkeypatch.setattr(RunConfig, "run", too_big)
+    code = cli.main(["simulate", "--duration", "1e9", "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert err == ["hopperpin: error: sim.duration = 1e9: the log would need about 5 TB of memory"]
