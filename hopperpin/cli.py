@@ -21,7 +21,9 @@ Exit codes:
 * 130: interrupted with Ctrl-C (the results so far are saved).
 
 Every file is written atomically (to a temporary file, then renamed), so an
-interrupted command never leaves a half-written file.
+interrupted command never leaves a half-written file; ``simulate`` writes a
+run's outputs into a staging folder and then replaces the previous run's
+outputs with them as a set (:mod:`hopperpin.outputs`).
 """
 
 from __future__ import annotations
@@ -256,7 +258,11 @@ def build_parser() -> _Parser:
         "text is a string)",
     )
     sim.add_argument(
-        "--out", metavar="DIR", type=Path, help="output folder (default: out/<scenario name>)"
+        "--out",
+        metavar="DIR",
+        type=Path,
+        help="output folder (default: out/<the run's name>); a run's outputs replace the "
+        "previous run's there as a set",
     )
     sim.add_argument("--no-figures", action="store_true", help="do not write Figs. 6-11")
     sim.add_argument("--no-animation", action="store_true", help="do not write animation.html")
@@ -560,16 +566,19 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     figures = not args.no_figures
     animation = not args.no_animation
     _check_optional(figures, animation)
-    out_dir = args.out if args.out is not None else Path("out") / cfg.name
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputError(f"--out {out_dir}: exists and is not a folder")
+    from .outputs import OutputFolder, check_writable, safe_name
+
+    out_dir = args.out if args.out is not None else Path("out") / safe_name(cfg.name)
+    try:
+        check_writable(out_dir)
+    except OSError as exc:
+        raise InputError(f"--out {out_dir}: {exc.filename}: {exc.strerror}") from exc
     hopper = cfg.load_model()
     from .scenarios import step_size_warning
 
     advice = step_size_warning(cfg, hopper)
     if advice is not None:
         _warn(advice)
-    out_dir.mkdir(parents=True, exist_ok=True)
     say: Callable[[str], None] = (lambda _msg: None) if args.quiet else print
 
     progress = _Progress(cfg.sim.duration, enabled=not args.quiet and sys.stderr.isatty())
@@ -582,26 +591,33 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if code == EXIT_OK:
         say(outcome)
 
-    written: list[Path] = []
+    # Written into a staging folder, then published as a set over the previous run's outputs.
+    folder = OutputFolder(out_dir)
+    stage = folder.staging
+    table = ""
     try:
-        written.append(result.save(out_dir / "results.npz"))
-        written.append(result.to_csv(out_dir / "results.csv"))
+        result.save(stage / "results.npz")
+        result.to_csv(stage / "results.csv")
         summary, table = _summary(result, cfg, wall0, out_dir)
-        written.append(_write_json(out_dir / "summary.json", summary))
+        _write_json(stage / "summary.json", summary)
         if figures:
             from .plots import save_figures
 
-            written.extend(save_figures(result, out_dir))
+            save_figures(result, stage)
         if animation:
             from .viz import export_html
 
-            written.append(export_html(result, out_dir / "animation.html", hopper=hopper))
-    except KeyboardInterrupt:
+            export_html(result, stage / "animation.html", hopper=hopper)
+    except BaseException as exc:
+        written = folder.publish()  # what is complete replaces the previous run's outputs
+        if not isinstance(exc, KeyboardInterrupt):
+            raise
         _error(
             f"interrupted while writing the outputs; complete files in {out_dir}: "
             f"{', '.join(p.name for p in written) or 'none'}"
         )
         return EXIT_INTERRUPTED
+    written = folder.publish()
     if table:
         say(table)
     say(f"wrote {len(written)} files to {out_dir}")

@@ -30,6 +30,7 @@ ALLOWED: dict[str, set[str]] = {
     "contact": {"params"},
     "zmp": set(),
     "memory": {"exceptions"},
+    "outputs": set(),
     "results": {"exceptions"},
     "control": {"control", "dynamics", "model", "params", "exceptions"},
     "derived": {"model", "params", "zmp"},
