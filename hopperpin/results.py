@@ -182,13 +182,33 @@ def _json_default(obj: Any) -> Any:
     raise TypeError(f"meta holds {type(obj).__name__} {obj!r}, which is not JSON-able")
 
 
+#: The first bytes of a zip archive (an ``.npz``; the second one is an empty archive).
+_ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
+#: The first bytes of a single ``.npy`` array.
+_NPY_MAGIC = b"\x93NUMPY"
+
+
 def _read_npz(src: Path) -> dict[str, np.ndarray]:
     """Every array of an ``.npz``, refusing pickles, as ResultsFormatError on any failure."""
+    try:
+        with open(src, "rb") as handle:
+            head = handle.read(6)
+    except FileNotFoundError as exc:
+        raise ResultsFormatError(f"{src}: no such results file") from exc
+    except IsADirectoryError as exc:
+        raise ResultsFormatError(f"{src}: a folder, not a hopperpin results file") from exc
+    except OSError as exc:
+        raise ResultsFormatError(f"{src}: cannot read: {exc.strerror or exc}") from exc
+    if head.startswith(_NPY_MAGIC):
+        raise ResultsFormatError(f"{src}: a single .npy array, not a .npz results file")
+    if not head.startswith(_ZIP_MAGIC):
+        what = "an empty file" if not head else "not an .npz archive"
+        raise ResultsFormatError(f"{src}: not a hopperpin results file ({what})")
     try:
         npz = np.load(src, allow_pickle=False)
     except FileNotFoundError as exc:
         raise ResultsFormatError(f"{src}: no such results file") from exc
-    except Exception as exc:  # not a zip nor .npy (numpy then suspects a pickle), OSError
+    except Exception as exc:  # a damaged zip archive, OSError
         raise ResultsFormatError(
             f"{src}: not a readable .npz results file: corrupted, truncated or of another "
             f"kind ({type(exc).__name__}: {exc})"

@@ -279,6 +279,10 @@ def test_plot_refuses_a_corrupt_file(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert cli.main(["plot", str(bad)]) == 2
     err = capsys.readouterr().err
     assert str(bad) in err and "Traceback" not in err
+    assert (
+        err.strip()
+        == f"hopperpin: error: {bad}: not a hopperpin results file (not an .npz archive)"
+    )
 
 
 def test_animate_html_and_live(

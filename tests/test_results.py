@@ -130,8 +130,35 @@ def test_corrupted_file(saved: Path) -> None:
 def test_random_bytes(tmp_path: Path) -> None:
     path = tmp_path / "noise.npz"
     path.write_bytes(np.random.default_rng(0).bytes(5000))
-    with pytest.raises(ResultsFormatError, match=r"noise\.npz: not a readable"):
+    with pytest.raises(ResultsFormatError, match=r"noise\.npz: not a hopperpin results file"):
         SimResult.load(path)
+
+
+@pytest.mark.parametrize(
+    ("content", "words"),
+    [
+        (b"t,q_x\n0.0,0.0\n", "not a hopperpin results file (not an .npz archive)"),
+        (b"", "not a hopperpin results file (an empty file)"),
+        (b"\x80\x04\x95 a pickle", "not a hopperpin results file (not an .npz archive)"),
+        (b"PK\x03\x04 then nothing", "corrupted, truncated"),
+    ],
+)
+def test_a_file_that_is_not_an_npz_is_named_so(tmp_path: Path, content: bytes, words: str) -> None:
+    path = tmp_path / "results.npz"
+    path.write_bytes(content)
+    with pytest.raises(ResultsFormatError) as info:
+        SimResult.load(path)
+    assert str(info.value).startswith(f"{path}: ")
+    assert words in str(info.value)
+    assert "pickle" not in str(info.value)  # no numpy advice about allow_pickle
+
+
+def test_a_single_npy_or_a_folder_is_not_a_results_file(tmp_path: Path) -> None:
+    np.save(tmp_path / "a.npy", np.zeros(3))
+    with pytest.raises(ResultsFormatError, match=r"a\.npy: a single \.npy array"):
+        SimResult.load(tmp_path / "a.npy")
+    with pytest.raises(ResultsFormatError, match="a folder, not a hopperpin results file"):
+        SimResult.load(tmp_path)
 
 
 @pytest.mark.parametrize("fraction", [0.0, 0.1, 0.5, 0.99])
