@@ -3,9 +3,9 @@
 Subcommands:
 
 * ``simulate``: run a shipped scenario or a TOML configuration file and write
-  the results (``results.npz``, ``results.csv``), a ``summary.json`` with the
-  hop metrics, the paper's Figs. 6-11 (PNG and SVG) and ``animation.html``
-  (a 3-D replay that plays offline in a web browser).
+  the results (``results.npz``; ``results.csv`` with ``--csv``), a
+  ``summary.json`` with the hop metrics, the paper's Figs. 6-11 (PNG and SVG)
+  and ``animation.html`` (a 3-D replay that plays offline in a web browser).
 * ``plot``: the figures from saved results.
 * ``animate``: replay saved results in a live meshcat viewer (or write the
   offline HTML replay with ``--html``).
@@ -77,7 +77,7 @@ examples:
   hopperpin simulate                          the paper's run (Section IV), into out/paper/
   hopperpin simulate --scenario drop --duration 1 --out out/drop
   hopperpin simulate --desired-speed 0.5 --no-animation
-  hopperpin simulate --config my_run.toml --quiet
+  hopperpin simulate --config my_run.toml --quiet --csv
   hopperpin plot out/paper/results.npz --out figures/
   hopperpin animate out/paper/results.npz --speed 0.5
   hopperpin animate out/paper/results.npz --html replay.html
@@ -204,8 +204,9 @@ def build_parser() -> _Parser:
         "simulate",
         help="run a scenario or a configuration file and write results, figures, animation",
         description=_para(
-            "Run a simulation and write into DIR: results.npz (every channel), results.csv, "
-            "summary.json (status, message, wall time, hop metrics), the paper's Figs. 6-11 "
+            "Run a simulation and write into DIR: results.npz (every channel; with --csv also "
+            "results.csv), summary.json (status, message, wall time, hop metrics), the "
+            "paper's Figs. 6-11 "
             "as PNG and SVG, and animation.html (a 3-D replay that plays offline in a web "
             "browser). Options given here override the scenario's or the file's values, "
             "field by field, as the file overrides the scenario's."
@@ -263,6 +264,13 @@ def build_parser() -> _Parser:
         type=Path,
         help="output folder (default: out/<the run's name>); a run's outputs replace the "
         "previous run's there as a set",
+    )
+    sim.add_argument(
+        "--csv",
+        action="store_true",
+        help="also write results.csv, every channel as a column, one row per logged sample "
+        "(about 1.2 kB a row: 0.23 GB for the paper's 20 s at --log-every 1); from saved "
+        "results, in Python: SimResult.load('results.npz').to_csv('results.csv')",
     )
     sim.add_argument("--no-figures", action="store_true", help="do not write Figs. 6-11")
     sim.add_argument("--no-animation", action="store_true", help="do not write animation.html")
@@ -517,14 +525,16 @@ def _check_optional(figures: bool, animation: bool) -> None:
             import matplotlib  # noqa: F401
         except ImportError as exc:
             raise InputError(
-                "the figures need matplotlib: pip install 'hopperpin[viz]', or pass --no-figures"
+                "the figures need matplotlib, which hopperpin depends on but which is not "
+                "installed: pip install matplotlib, or pass --no-figures"
             ) from exc
     if animation:
         try:
             import meshcat  # noqa: F401
         except ImportError as exc:
             raise InputError(
-                "the animation needs meshcat: pip install 'hopperpin[viz]', or pass --no-animation"
+                "the animation needs meshcat, which hopperpin depends on but which is not "
+                "installed: pip install meshcat, or pass --no-animation"
             ) from exc
 
 
@@ -597,7 +607,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     table = ""
     try:
         result.save(stage / "results.npz")
-        result.to_csv(stage / "results.csv")
+        if args.csv:
+            result.to_csv(stage / "results.csv")
         summary, table = _summary(result, cfg, wall0, out_dir)
         _write_json(stage / "summary.json", summary)
         if figures:

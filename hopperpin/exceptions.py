@@ -10,6 +10,7 @@ from __future__ import annotations
 import difflib
 import json
 import math
+import re
 from collections.abc import Iterable
 from typing import Any
 
@@ -116,15 +117,45 @@ class SimulationDiverged(SimulationError):
 
 
 class MissingOptionalDependency(HopperpinError, ImportError):
-    """An optional package (matplotlib, meshcat, mujoco, ...) is not installed."""
+    """A package a feature needs (mujoco, matplotlib, meshcat, ...) is not installed.
+
+    The message says how to install it: ``pip install 'hopperpin[extra]'`` for
+    an optional package, ``pip install package`` for one hopperpin itself
+    depends on (an incomplete installation), as the installed package's
+    metadata says.
+    """
 
     def __init__(self, package: str, extra: str) -> None:
-        super().__init__(
-            f"this feature needs the optional package {package!r}; "
-            f"install it with: pip install 'hopperpin[{extra}]'"
-        )
+        if _is_core_dependency(package):
+            message = (
+                f"this feature needs {package!r}, which hopperpin depends on but which is not "
+                f"installed; install it with: pip install {package}"
+            )
+        else:
+            message = (
+                f"this feature needs the optional package {package!r}; "
+                f"install it with: pip install 'hopperpin[{extra}]'"
+            )
+        super().__init__(message)
         self.package = package
         self.extra = extra
+
+
+def _is_core_dependency(package: str) -> bool:
+    """True if the installed hopperpin lists ``package`` among its unconditional requirements."""
+    from importlib import metadata
+
+    try:
+        requires = metadata.requires("hopperpin") or []
+    except metadata.PackageNotFoundError:
+        return False
+    for requirement in requires:
+        name, _, marker = requirement.partition(";")
+        if "extra" in marker:
+            continue
+        if re.split(r"[\s<>=!~\[(]", name.strip(), maxsplit=1)[0].lower() == package.lower():
+            return True
+    return False
 
 
 # --------------------------------------------------------------------------- message helpers

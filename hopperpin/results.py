@@ -24,7 +24,6 @@ map; see tests/test_sim.py).
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 import tempfile
@@ -402,16 +401,29 @@ class SimResult:
         return cols
 
     def to_csv(self, path: str | os.PathLike[str]) -> Path:
-        """Write every channel as CSV columns (atomically). Returns the path."""
+        """Write every channel as CSV columns (atomically). Returns the path.
+
+        A header row of the column names of :meth:`columns`, then one row per
+        sample, each line ending in a newline. Floats are written with 17 significant
+        digits (``%.17g``), which read back to the same float (NaN as ``nan``,
+        infinities as ``inf``, ``-inf``); integer channels as integers. Each row
+        is formatted by one format string, a block of rows at a time, with no
+        loop over values in Python.
+        """
         cols = self.columns()
         names = list(cols)
         data = np.column_stack([cols[k].astype(float) for k in names])
+        row = ",".join("%d" if cols[k].dtype.kind in "iub" else "%.17g" for k in names) + "\n"
         with atomic_write(path, "w") as handle:
-            writer = csv.writer(handle)
-            writer.writerow(names)
-            for row in data:
-                writer.writerow([repr(float(x)) for x in row])
+            handle.write(",".join(names) + "\n")
+            for start in range(0, len(data), _CSV_BLOCK):
+                block = data[start : start + _CSV_BLOCK].tolist()
+                handle.write("".join([row % tuple(values) for values in block]))
         return Path(path)
+
+
+#: Rows formatted at a time by :meth:`SimResult.to_csv`.
+_CSV_BLOCK = 4096
 
 
 EVENT_DTYPE = np.dtype([("t", "f8"), ("point", "i1"), ("kind", "i1")])

@@ -48,9 +48,8 @@ def simulate_bare(*args: str) -> int:
 
 def test_simulate_writes_every_output(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "run"
-    code = cli.main(
-        ["simulate", "--scenario", "drop", "--duration", "0.3", "--out", str(out), "--no-animation"]
-    )
+    argv = ["simulate", "--scenario", "drop", "--duration", "0.3", "--out", str(out)]
+    code = cli.main([*argv, "--no-animation", "--csv"])
     captured = capsys.readouterr()
     assert code == 0, captured.err
     assert "completed" in captured.out
@@ -81,7 +80,7 @@ def test_simulate_animation_and_no_figures(drop_run: Path, tmp_path: Path) -> No
     out = tmp_path / "bare"
     code = simulate_bare("--scenario", "drop", "--duration", "0.05", "--out", str(out))
     assert code == 0
-    assert sorted(p.name for p in out.iterdir()) == ["results.csv", "results.npz", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["results.npz", "summary.json"]  # CSV: --csv
 
 
 def test_overrides_are_applied(tmp_path: Path) -> None:
@@ -313,7 +312,9 @@ def test_help_explains_commands_and_exit_codes(capsys: pytest.CaptureFixture[str
         assert word in text
     assert cli.main(["simulate", "--help"]) == 0
     text = capsys.readouterr().out
-    for word in ("--scenario", "--config", "--duration", "--no-figures", "drop", "exit codes"):
+    for word in ("--scenario", "--config", "--duration", "--no-figures", "--csv", "--set"):
+        assert word in text
+    for word in ("results.csv", "to_csv", "drop", "exit codes"):
         assert word in text
     assert cli.main([]) == 2
 

@@ -27,7 +27,8 @@ def names(folder: Path) -> list[str]:
 def full_run(tmp_path_factory: pytest.TempPathFactory) -> Path:
     """A folder holding one complete run's outputs (figures, replay) and a user's file."""
     out = tmp_path_factory.mktemp("full")
-    assert run(out, "--duration", "0.05") == 0
+    assert run(out, "--duration", "0.05", "--csv") == 0
+    assert (out / "results.csv").is_file()
     (out / "notes.txt").write_text("mine")
     return out
 
@@ -44,7 +45,7 @@ def test_fewer_outputs_replace_the_previous_set(full_run: Path, tmp_path: Path) 
     before = names(out)
     assert "animation.html" in before and "fig06_trajectories.png" in before
     assert run(out, "--duration", "0.02", "--no-figures", "--no-animation") == 0
-    assert names(out) == ["notes.txt", "results.csv", "results.npz", "summary.json"]
+    assert names(out) == ["notes.txt", "results.npz", "summary.json"]
     assert SimResult.load(out / "results.npz").t[-1] == pytest.approx(0.02)
     assert (out / "notes.txt").read_text() == "mine"  # not an output: left alone
 
@@ -122,7 +123,7 @@ def test_a_configured_name_cannot_write_outside_the_output_folder(
     code = cli.main(["simulate", "--config", str(config), "--quiet", "--no-figures"])
     assert code == 0
     assert names(work / "out") == ["x"]
-    outputs = ["animation.html", "results.csv", "results.npz", "summary.json"]
+    outputs = ["animation.html", "results.npz", "summary.json"]
     everything = sorted(p.name for p in tmp_path.rglob("*"))
     assert everything == sorted(["a", "b", "evil.toml", "out", "x", *outputs])
     assert SimResult.load(work / "out" / "x" / "results.npz").meta["scenario"] == "../../x"

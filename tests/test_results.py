@@ -294,6 +294,34 @@ def test_csv_has_a_header_and_one_row_per_sample(result: SimResult, tmp_path: Pa
     np.testing.assert_array_equal(table[:, header.index("ground_toe_z")], result.ground[:, 1, 1])
 
 
+def test_csv_round_trips_extreme_values_and_writes_integers_as_integers(
+    result: SimResult, tmp_path: Path
+) -> None:
+    arrays = {name: arr[:6].copy() for name, arr in result.arrays.items()}
+    extremes = [np.inf, -np.inf, np.nan, 5e-324, -0.0, 0.1 + 0.2]
+    arrays["zmp_cop"] = np.array(extremes)
+    arrays["q"][:, 1] = [1e308, -1e-308, 2.0**-1074, 1 / 3, 123456789.123456789, 1e16 + 2]
+    arrays["contact_mode"][:] = [[0, 1], [2, 0], [1, 1], [0, 0], [2, 2], [1, 0]]
+    small = SimResult(result.status, result.message, arrays)
+    path = small.to_csv(tmp_path / "x.csv")
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    header, body = rows[0], rows[1:]
+    table = np.array(body, dtype=float)
+    for j, name in enumerate(header):
+        np.testing.assert_array_equal(table[:, j], small.columns()[name].astype(float), name)
+    assert [row[header.index("contact_mode_heel")] for row in body] == [
+        "0",
+        "2",
+        "1",
+        "0",
+        "2",
+        "1",
+    ]
+    assert [row[header.index("zmp_cop")] for row in body][:3] == ["inf", "-inf", "nan"]
+    assert np.signbit(table[4, header.index("zmp_cop")])  # -0.0 stays negative
+
+
 # ---------------------------------------------------------------- atomic_write
 class BoomError(RuntimeError):
     pass

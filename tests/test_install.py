@@ -1,0 +1,40 @@
+"""What an install brings: the core runs the main job; extras only for dev, MuJoCo, cluster, RL."""
+
+from __future__ import annotations
+
+import sys
+from pathlib import Path
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
+
+from hopperpin.exceptions import MissingOptionalDependency
+
+PYPROJECT = Path(__file__).resolve().parent.parent / "pyproject.toml"
+
+
+def _names(requirements: list[str]) -> set[str]:
+    import re
+
+    return {re.split(r"[\s<>=!~\[;]", r.strip(), maxsplit=1)[0].lower() for r in requirements}
+
+
+def test_core_dependencies_run_the_main_job_complete() -> None:
+    project = tomllib.loads(PYPROJECT.read_text(encoding="utf-8"))["project"]
+    # Figures (matplotlib), HTML replay (meshcat), progress bar (tqdm), URDF check (yourdfpy).
+    assert {"matplotlib", "meshcat", "tqdm", "yourdfpy", "pin"} <= _names(project["dependencies"])
+    extras = project["optional-dependencies"]
+    assert set(extras) == {"dev", "mujoco", "cluster", "rl"}
+    assert "mujoco" in _names(extras["mujoco"])
+    assert "dask" in _names(extras["cluster"]) and "distributed" in extras["cluster"][0]
+    assert "gymnasium>=1.0" in extras["rl"]
+    assert "ipywidgets" in _names(extras["dev"])  # the notebooks' slider
+
+
+def test_missing_package_message_follows_the_installed_metadata() -> None:
+    core = str(MissingOptionalDependency("matplotlib", "viz"))
+    assert "pip install matplotlib" in core and "hopperpin[" not in core
+    optional = str(MissingOptionalDependency("mujoco", "mujoco"))
+    assert "pip install 'hopperpin[mujoco]'" in optional
