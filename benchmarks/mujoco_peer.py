@@ -1,61 +1,23 @@
 """The hopper in MuJoCo, built from the Pinocchio model: a peer for timing and cross-checks.
 
-:func:`build_mjcf` writes an MJCF model whose every mechanical value (masses,
-centres of mass, inertias, joint placements, contact points, gravity) is read
-from the :class:`~hopperpin.model.HopperModel`, never retyped:
-
-* one body for the foot carrying the planar base as three joints, ``slide x``,
-  ``slide z`` and ``hinge y`` (MuJoCo applies a body's joints in order, so this
-  is Pinocchio's PX-PZ-RY chain with the two massless base links folded away;
-  ``qpos`` is in hopperpin's order ``(x, z, beta, theta1, theta2, theta3)``);
-* the shank, thigh and body nested under it, each with its hinge about +y;
-* a small sphere at the heel and at the toe, its lowest point on the contact
-  point, in an explicit contact pair with a ground plane at z = 0;
-* motors with unit gear on the ankle, knee and hip (``data.ctrl`` is the torque).
-
-Contact stiffness. MuJoCo's soft contact is not the paper's law (eqs. (1)-(5)):
-it has no ground state, and its friction has no spring. Its normal force comes
-from the constraint solver. In the "direct" ``solref = (-S, -B)`` format
-MuJoCo 4.0 sets (``mj_makeImpedance``, ``mj_referenceConstraint``)
-``K = S / d_w^2``, ``B' = B / d_w`` and the reference acceleration
-``a_ref = -B' v - K d r``, with ``d`` the impedance and ``r`` the penetration
-(negative). The solver then returns, for one contact row,
-
-.. math:: f = \\frac{a_{ref} - a_0}{A + R}, \\qquad R = \\frac{1 - d}{d} A_d,
-
-with ``a_0`` the unconstrained acceleration of the row, ``A`` its inverse
-effective mass and ``A_d`` MuJoCo's approximation of it, the body's
-``body_invweight0``. With a constant impedance ``d = d_w`` this is
-
-.. math:: f = \\frac{-S r - B v - d a_0}{d A + (1 - d) A_d}.
-
-So ``S`` and ``B`` are stiffness and damping per unit *effective mass*, not N/m:
-``solref = (-K_n, -D_n)`` taken literally would make the ground about
-``1 / A_d`` times too stiff. With a small impedance (``d = 1e-3`` here) the
-force is ``f = -(S r + B v) / ((1 - d) A_d)`` to 0.1 %, so choosing
-``S = K_n (1 - d) A_d`` and ``B = D_n (1 - d) A_d`` gives the paper's normal
-spring-damper, ``f = -K_n r - D_n v``, clipped at zero by the solver (eq. (1)
-has the same ``max(0, .)``). ``A_d`` is read from the compiled model. The
-friction rows have no stiffness in MuJoCo: ``solreffriction`` is chosen the same
-way to give a viscous creep damping ``c_t`` [N s/m] inside the Coulomb cone.
-
-Agreement to expect: static penetration and settling height within about 1 %
-(the ``d a_0`` term and the foot's small sphere radius), touchdown transients
-close, but no exact trajectory match (no ground memory, creep instead of a
-stick spring).
+The model is :func:`hopperpin.mjcf.to_mjcf`'s (the supported MJCF export; its
+module docstring derives the mapping of the paper's ground onto MuJoCo's soft
+contact and says what agreement to expect). :class:`MujocoPeer` steps it from
+Python with a hopperpin-style controller; :class:`JointPD` is a controller
+both simulators can run.
 """
 
 from __future__ import annotations
 
 import math
 from collections.abc import Callable
-from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
 
-from hopperpin.exceptions import MissingOptionalDependency, ModelError
-from hopperpin.model import ACTUATED_JOINTS, BASE_JOINTS, HopperModel
+from hopperpin.exceptions import MissingOptionalDependency
+from hopperpin.mjcf import MujocoContact, to_mjcf
+from hopperpin.model import ACTUATED_JOINTS, HopperModel
 from hopperpin.params import GroundParams
 
 
@@ -66,169 +28,6 @@ def import_mujoco() -> Any:
     except ImportError as exc:  # pragma: no cover - depends on the environment
         raise MissingOptionalDependency("mujoco", "mujoco") from exc
     return mujoco
-
-
-@dataclass(frozen=True)
-class PeerContact:
-    """How the paper's contact constants are mapped onto MuJoCo's soft contact.
-
-    Attributes:
-        radius: Radius of the heel and toe spheres [m]; their lowest points are
-            on the contact points H1 and H2 when the foot is level.
-        impedance: Constant solver impedance d (``solimp = (d, d, ...)``) [1];
-            small, so that the force is the spring-damper law to about d.
-        impratio: Ratio of the normal to the frictional regularisation
-            (MuJoCo's ``impratio``) [1]; large, so that the friction rows are
-            nearly hard although the normal row is soft.
-        friction_time: Time constant tau_t with which a sliding foot is brought
-            to rest inside the friction cone [s] (``solreffriction``).
-        cone: MuJoCo friction cone, ``"elliptic"`` (needed for solreffriction).
-    """
-
-    radius: float = 1.0e-3
-    impedance: float = 1.0e-3
-    impratio: float = 1.0e4
-    friction_time: float = 1.0e-3
-    cone: str = "elliptic"
-
-
-_HINGE_AXIS = {"JointModelRY": "0 1 0", "JointModelRX": "1 0 0", "JointModelRZ": "0 0 1"}
-_SLIDE_AXIS = {"JointModelPX": "1 0 0", "JointModelPY": "0 1 0", "JointModelPZ": "0 0 1"}
-
-
-def _fmt(values: Any) -> str:
-    return " ".join(repr(float(x)) for x in np.ravel(values))
-
-
-def _quat_wxyz(rotation: np.ndarray) -> np.ndarray:
-    """Unit quaternion (w, x, y, z) of a rotation matrix."""
-    import pinocchio as pin
-
-    quat = pin.Quaternion(np.asarray(rotation, dtype=float))
-    return np.array([quat.w, quat.x, quat.y, quat.z])
-
-
-def _inertial(inertia: Any) -> str:
-    """MJCF ``<inertial>`` of a Pinocchio inertia (mass, lever, rotational inertia at the CoM)."""
-    rot = np.asarray(inertia.inertia)
-    full = [rot[0, 0], rot[1, 1], rot[2, 2], rot[0, 1], rot[0, 2], rot[1, 2]]
-    return (
-        f'<inertial pos="{_fmt(inertia.lever)}" mass="{float(inertia.mass)!r}" '
-        f'fullinertia="{_fmt(full)}"/>'
-    )
-
-
-def _joint_xml(name: str, kind: str) -> str:
-    if kind in _HINGE_AXIS:
-        return f'<joint name="{name}" type="hinge" axis="{_HINGE_AXIS[kind]}" limited="false"/>'
-    if kind in _SLIDE_AXIS:
-        return f'<joint name="{name}" type="slide" axis="{_SLIDE_AXIS[kind]}" limited="false"/>'
-    raise ModelError(f"joint {name!r} of type {kind} has no MJCF counterpart here")
-
-
-def build_mjcf(
-    hopper: HopperModel,
-    ground: GroundParams | None = None,
-    dt: float = 1.0e-4,
-    contact: PeerContact | None = None,
-    *,
-    inverse_weight: float | None = None,
-) -> str:
-    """MJCF text of the hopper on a ground plane, every value read from the Pinocchio model.
-
-    Args:
-        hopper: The robot model.
-        ground: The paper's ground constants (K_n, D_n, mu) to map onto MuJoCo.
-        dt: MuJoCo time step [s].
-        contact: The mapping's settings.
-        inverse_weight: The foot's ``body_invweight0`` A_d [1/kg]; ``None``
-            compiles the model once to read it (see the module docstring).
-
-    Returns:
-        The MJCF document.
-
-    Raises:
-        ModelError: The base joints carry a rotation in their placements, so
-            they cannot be folded into one body.
-    """
-    ground = ground or GroundParams()
-    contact = contact or PeerContact()
-    if inverse_weight is None:
-        mujoco = import_mujoco()
-        probe = mujoco.MjModel.from_xml_string(
-            build_mjcf(hopper, ground, dt, contact, inverse_weight=1.0)
-        )
-        inverse_weight = float(probe.body_invweight0[probe.body("foot").id, 0])
-    model = hopper.model
-    # The base joints (x, z, pitch) become three joints of the foot body.
-    base_ids = [int(model.getJointId(name)) for name in BASE_JOINTS]
-    offset = np.zeros(3)
-    for jid in base_ids:
-        placement = model.jointPlacements[jid]
-        if not np.allclose(placement.rotation, np.eye(3)):
-            raise ModelError(f"base joint {model.names[jid]!r} has a rotated placement")
-        offset += placement.translation
-    foot_joint = base_ids[-1]
-    d = contact.impedance
-    scale = (1.0 - d) * inverse_weight
-    stiffness = ground.normal_stiffness * scale
-    damping = ground.normal_damping * scale
-    # Friction rows: a_ref = -v / tau_t, with B = -solreffriction[1] / d_w.
-    friction_damping = d / contact.friction_time
-    mu = ground.friction_coefficient
-    gravity = np.asarray(model.gravity.linear)
-
-    lines = [
-        '<mujoco model="hopper">',
-        '  <compiler angle="radian" inertiafromgeom="false" autolimits="false"/>',
-        f'  <option timestep="{dt!r}" gravity="{_fmt(gravity)}" integrator="Euler" '
-        f'cone="{contact.cone}" impratio="{contact.impratio!r}" solver="Newton" '
-        'jacobian="dense"/>',
-        "  <worldbody>",
-        '    <geom name="ground" type="plane" size="0 0 1" contype="0" conaffinity="0"/>',
-        f'    <body name="foot" pos="{_fmt(offset)}">',
-    ]
-    for jid in base_ids:
-        lines.append("      " + _joint_xml(str(model.names[jid]), model.joints[jid].shortname()))
-    lines.append("      " + _inertial(model.inertias[foot_joint]))
-    for name, fid in (("heel", hopper.heel_frame), ("toe", hopper.toe_frame)):
-        placement = model.frames[fid].placement
-        centre = placement.translation + placement.rotation @ np.array([0.0, 0.0, contact.radius])
-        lines.append(
-            f'      <geom name="{name}" type="sphere" size="{contact.radius!r}" '
-            f'pos="{_fmt(centre)}" contype="0" conaffinity="0" mass="0"/>'
-        )
-        lines.append(f'      <site name="{name}" pos="{_fmt(placement.translation)}"/>')
-    indent = "      "
-    for name in ACTUATED_JOINTS:
-        jid = int(model.getJointId(name))
-        placement = model.jointPlacements[jid]
-        quat = _quat_wxyz(placement.rotation)
-        lines.append(
-            f'{indent}<body name="{name}_link" pos="{_fmt(placement.translation)}" '
-            f'quat="{_fmt(quat)}">'
-        )
-        indent += "  "
-        lines.append(indent + _joint_xml(name, model.joints[jid].shortname()))
-        lines.append(indent + _inertial(model.inertias[jid]))
-        lines.append(f'{indent}<site name="{name}" pos="0 0 0"/>')
-    for _ in ACTUATED_JOINTS:
-        indent = indent[:-2]
-        lines.append(indent + "</body>")
-    lines += ["    </body>", "  </worldbody>", "  <contact>"]
-    solimp = f"{d!r} {d!r} 0.001 0.5 2"
-    for name in ("heel", "toe"):
-        lines.append(
-            f'    <pair geom1="{name}" geom2="ground" condim="3" '
-            f'friction="{mu!r} {mu!r} 0.005 0.0001 0.0001" '
-            f'solref="{-stiffness!r} {-damping!r}" solreffriction="0 {-friction_damping!r}" '
-            f'solimp="{solimp}"/>'
-        )
-    lines += ["  </contact>", "  <actuator>"]
-    for name in ACTUATED_JOINTS:
-        lines.append(f'    <motor name="{name}" joint="{name}" gear="1" ctrllimited="false"/>')
-    lines += ["  </actuator>", "</mujoco>", ""]
-    return "\n".join(lines)
 
 
 class MujocoPeer:
@@ -246,14 +45,14 @@ class MujocoPeer:
         hopper: HopperModel,
         ground: GroundParams | None = None,
         dt: float = 1.0e-4,
-        contact: PeerContact | None = None,
+        contact: MujocoContact | None = None,
     ) -> None:
         self.mujoco = import_mujoco()
         self.hopper = hopper
         self.ground = ground or GroundParams()
-        self.contact = contact or PeerContact()
+        self.contact = contact or MujocoContact()
         self.dt = float(dt)
-        self.xml = build_mjcf(hopper, self.ground, dt, self.contact)
+        self.xml = to_mjcf(hopper, self.ground, dt=dt, contact=self.contact)
         self.model = self.mujoco.MjModel.from_xml_string(self.xml)
         self.data = self.mujoco.MjData(self.model)
         self.site_ids = {

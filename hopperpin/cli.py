@@ -10,6 +10,8 @@ Subcommands:
 * ``animate``: replay saved results in a live meshcat viewer (or write the
   offline HTML replay with ``--html``).
 * ``info``: the robot model: masses, joints, frames, nq and nv.
+* ``export``: the robot in another format: ``--mjcf FILE`` writes it as a
+  MuJoCo model (:mod:`hopperpin.mjcf`).
 
 Exit codes:
 
@@ -82,6 +84,7 @@ examples:
   hopperpin animate out/paper/results.npz --speed 0.5
   hopperpin animate out/paper/results.npz --html replay.html
   hopperpin info
+  hopperpin export --mjcf hopper.xml          the robot as a MuJoCo model
 
 exit codes:
   0    success
@@ -351,6 +354,44 @@ def build_parser() -> _Parser:
     )
     info.add_argument("--urdf", metavar="PATH", type=Path, help="a hopper URDF file")
     info.set_defaults(func=cmd_info)
+
+    # export ------------------------------------------------------------------
+    export = sub.add_parser(
+        "export",
+        help="write the robot in another format (--mjcf: a MuJoCo model)",
+        description=_para(
+            "Write the robot as a MuJoCo model (MJCF), every mechanical value read from the "
+            "URDF through Pinocchio, on a ground plane whose contact is mapped from the "
+            "scenario's or the file's ground constants (K_n, D_n, mu), with its time step. "
+            "Load it with mujoco.MjModel.from_xml_path(FILE); its mass matrix equals "
+            "Pinocchio's."
+        ),
+        epilog="example:\n  hopperpin export --mjcf hopper.xml --set ground.normal_stiffness=2e4",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    export.add_argument(
+        "--mjcf", metavar="FILE", type=Path, required=True, help="the MJCF file to write"
+    )
+    export_source = export.add_mutually_exclusive_group()
+    export_source.add_argument(
+        "--scenario",
+        metavar="NAME",
+        choices=list(SCENARIOS),
+        help=f"the ground and step of a shipped scenario: {', '.join(SCENARIOS)} (default: paper)",
+    )
+    export_source.add_argument(
+        "--config", metavar="FILE", type=Path, help="the ground and step of a configuration file"
+    )
+    export.add_argument(
+        "--urdf", metavar="PATH", type=Path, help="robot description (default: the shipped one)"
+    )
+    export.add_argument(
+        "--set",
+        metavar="FIELD=VALUE",
+        action="append",
+        help="set a field by its dotted name, as for simulate (e.g. --set sim.dt=2e-4)",
+    )
+    export.set_defaults(func=cmd_export)
     return parser
 
 
@@ -802,6 +843,17 @@ def _open_in_browser(url: str) -> bool:
         return bool(webbrowser.open(url))
     except webbrowser.Error:
         return False
+
+
+# --------------------------------------------------------------------------- export
+def cmd_export(args: argparse.Namespace) -> int:
+    """``hopperpin export``: the robot as a MuJoCo model."""
+    from .mjcf import write_mjcf
+
+    cfg = run_config_from_args(args)
+    path = write_mjcf(cfg.load_model(), args.mjcf, cfg.ground, dt=cfg.sim.dt)
+    print(f"wrote {path} (MuJoCo MJCF; load it with mujoco.MjModel.from_xml_path)")
+    return EXIT_OK
 
 
 # --------------------------------------------------------------------------- info

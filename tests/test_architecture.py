@@ -41,6 +41,7 @@ ALLOWED: dict[str, set[str]] = {
     "config": {"exceptions", "model", "params", "scenarios"},
     "plots": {"exceptions", "model", "results", "metrics", "zmp", "control"},
     "viz": {"exceptions", "model", "results"},
+    "mjcf": {"exceptions", "model", "params", "results"},
 }
 HEAVY = ("matplotlib", "meshcat", "mujoco")
 
