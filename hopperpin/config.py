@@ -274,8 +274,7 @@ def dump_config(cfg: RunConfig) -> str:
         The TOML text; ``load_config`` of it gives a RunConfig equal to ``cfg``
         (with ``model_path`` absolute).
     """
-    kinds = fields(RunConfig)
-    kind_meta = next(f for f in kinds if f.name == "controller_kind").metadata
+    kind_meta = next(f for f in fields(RunConfig) if f.name == "controller_kind").metadata
     lines = [
         "# hopperpin run configuration (read with hopperpin.config.load_config).",
         f"name = {_string(cfg.name)}",
@@ -298,8 +297,6 @@ def dump_config(cfg: RunConfig) -> str:
             if value is None:
                 lines.append(f"# {f.name} = (not set){_comment(f.metadata)}")
                 continue
-            if written[f.name] == "float":
-                value = float(value)
             lines.append(f"{f.name} = {_literal(value)}{_comment(f.metadata)}")
     lines += [
         "",
