@@ -434,6 +434,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         _error(_describe_os_error(exc))
         return EXIT_BAD_INPUT
+    except MemoryError as exc:  # a size no check caught first: still one line, not a traceback
+        _error(f"not enough memory: {' '.join(str(exc).split()) or 'an allocation failed'}")
+        return EXIT_BAD_INPUT
 
 
 def _error(message: str) -> None:

@@ -525,3 +525,19 @@ def test_parameter_error_from_the_run_exits_2_in_one_line(
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
     assert err == ["hopperpin: error: sim.duration = 1e9: the log would need about 5 TB of memory"]
+
+
+def test_memory_error_is_one_line_not_a_traceback(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from hopperpin.scenarios import RunConfig
+
+    def out_of_memory(self: RunConfig, *args: object, **kwargs: object) -> None:
+        raise MemoryError("Unable to allocate 7.28 TiB for an array with shape (1000000000001,)")
+
+    monkeypatch.setattr(RunConfig, "run", out_of_memory)
+    code = cli.main(["simulate", "--duration", "1e9", "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and err[0].startswith("hopperpin: error: not enough memory: Unable")
+    assert not (tmp_path / "o").exists()
