@@ -12,7 +12,8 @@ to it. The main entry points:
 * :class:`~hopperpin.control.hopping.HoppingController` (Section III) and the
   parameter objects :class:`~hopperpin.params.GroundParams`,
   :class:`~hopperpin.params.ControllerParams`, :class:`~hopperpin.params.SimParams`;
-* :func:`~hopperpin.scenarios.get_scenario` -> :class:`~hopperpin.scenarios.RunConfig`,
+* :func:`~hopperpin.scenarios.get_scenario` -> :class:`~hopperpin.scenarios.RunConfig`
+  (changed by dotted field name with :meth:`~hopperpin.scenarios.RunConfig.with_overrides`),
   :func:`~hopperpin.config.load_config` (TOML);
 * :func:`~hopperpin.metrics.hop_metrics` (per-hop figures); :mod:`hopperpin.plots`
   and :mod:`hopperpin.viz` (matplotlib and meshcat, imported only when used).
@@ -31,12 +32,13 @@ from .exceptions import (
     ModelError,
     ParameterError,
     ResultsFormatError,
+    StiffnessWarning,
 )
 from .metrics import HopMetrics, hop_metrics
 from .model import COORDINATE_NAMES, HopperModel, default_urdf_path, load_model
 from .params import ControllerParams, GroundParams, SimParams
 from .results import SimResult
-from .scenarios import SCENARIOS, InitialState, RunConfig, get_scenario
+from .scenarios import SCENARIOS, InitialState, RunConfig, check_step_size, get_scenario
 from .sim import Simulator, simulate
 
 __version__ = "0.1.0"
@@ -66,8 +68,10 @@ __all__ = [
     "SimParams",
     "SimResult",
     "Simulator",
+    "StiffnessWarning",
     "ZeroTorque",
     "__version__",
+    "check_step_size",
     "default_urdf_path",
     "dump_config",
     "get_scenario",

@@ -3,13 +3,15 @@
 Subcommands:
 
 * ``simulate``: run a shipped scenario or a TOML configuration file and write
-  the results (``results.npz``, ``results.csv``), a ``summary.json`` with the
-  hop metrics, the paper's Figs. 6-11 (PNG and SVG) and ``animation.html``
-  (a 3-D replay that plays offline in a web browser).
+  the results (``results.npz``; ``results.csv`` with ``--csv``), a
+  ``summary.json`` with the hop metrics, the paper's Figs. 6-11 (PNG and SVG)
+  and ``animation.html`` (a 3-D replay that plays offline in a web browser).
 * ``plot``: the figures from saved results.
 * ``animate``: replay saved results in a live meshcat viewer (or write the
   offline HTML replay with ``--html``).
 * ``info``: the robot model: masses, joints, frames, nq and nv.
+* ``export``: the robot in another format: ``--mjcf FILE`` writes it as a
+  MuJoCo model (:mod:`hopperpin.mjcf`).
 
 Exit codes:
 
@@ -21,7 +23,9 @@ Exit codes:
 * 130: interrupted with Ctrl-C (the results so far are saved).
 
 Every file is written atomically (to a temporary file, then renamed), so an
-interrupted command never leaves a half-written file.
+interrupted command never leaves a half-written file; ``simulate`` writes a
+run's outputs into a staging folder and then replaces the previous run's
+outputs with them as a set (:mod:`hopperpin.outputs`).
 """
 
 from __future__ import annotations
@@ -29,13 +33,19 @@ from __future__ import annotations
 import argparse
 import json
 import math
+import re
 import sys
 import textwrap
 import time
+import warnings
 from collections.abc import Callable, Sequence
-from dataclasses import replace
 from pathlib import Path
-from typing import Any
+from typing import Any, NoReturn
+
+if sys.version_info >= (3, 11):
+    import tomllib
+else:  # pragma: no cover - Python 3.10
+    import tomli as tomllib
 
 from .exceptions import (
     ConfigError,
@@ -44,6 +54,8 @@ from .exceptions import (
     ModelError,
     ParameterError,
     ResultsFormatError,
+    StiffnessWarning,
+    did_you_mean,
 )
 from .params import INTEGRATORS
 
@@ -67,11 +79,12 @@ examples:
   hopperpin simulate                          the paper's run (Section IV), into out/paper/
   hopperpin simulate --scenario drop --duration 1 --out out/drop
   hopperpin simulate --desired-speed 0.5 --no-animation
-  hopperpin simulate --config my_run.toml --quiet
+  hopperpin simulate --config my_run.toml --quiet --csv
   hopperpin plot out/paper/results.npz --out figures/
   hopperpin animate out/paper/results.npz --speed 0.5
   hopperpin animate out/paper/results.npz --html replay.html
   hopperpin info
+  hopperpin export --mjcf hopper.xml          the robot as a MuJoCo model
 
 exit codes:
   0    success
@@ -99,11 +112,82 @@ class InputError(HopperpinError, ValueError):
 
 
 # --------------------------------------------------------------------------- parser
-def build_parser() -> argparse.ArgumentParser:
+class _Parser(argparse.ArgumentParser):
+    """An ArgumentParser that takes no abbreviated option and says a usage error in one line.
+
+    The line names the bad option or word, with the closest known one.
+    """
+
+    def __init__(self, *args: Any, **kwargs: Any) -> None:
+        kwargs.setdefault("allow_abbrev", False)
+        super().__init__(*args, **kwargs)
+        #: The subcommands' parsers, by name (set by :func:`build_parser`).
+        self.commands: dict[str, _Parser] = {}
+
+    def option_strings(self) -> list[str]:
+        """Every option this parser takes (``--duration``, ``-q``, ...)."""
+        return [s for action in self._actions for s in action.option_strings]
+
+    def value_options(self) -> set[str]:
+        """The options that take a value."""
+        return {s for action in self._actions if action.nargs != 0 for s in action.option_strings}
+
+    def error(self, message: str) -> NoReturn:
+        found = re.search(r"invalid choice: '?([^' ]*)'? \(choose from (.*)\)", message)
+        if found:
+            choices = [c.strip(" '") for c in found.group(2).split(",")]
+            message = message[: found.end(0)] + did_you_mean(found.group(1), choices)
+        self.exit(EXIT_BAD_INPUT, f"{self.prog}: error: {message} (see '{self.prog} --help')\n")
+
+    def unrecognized(self, extras: list[str]) -> NoReturn:
+        """Refuse the first argument this parser did not take, with the closest option."""
+        word = extras[0]
+        if word.startswith("-"):
+            name = word.partition("=")[0]
+            longer = [o for o in self.option_strings() if o.startswith(name)]
+            hint = f"; did you mean {' or '.join(longer)}?" if longer else ""
+            self.error(
+                f"unrecognized option {name}" + (hint or did_you_mean(name, self.option_strings()))
+            )
+        self.error(f"unexpected argument {word!r}")
+
+
+#: A command-line word that is a negative number (``-1e-4``, ``-.5``, ``-inf``).
+_NEGATIVE_NUMBER = re.compile(r"^-(\d|\.\d|inf|nan)", re.IGNORECASE)
+
+
+def _attach_negative_values(parser: _Parser, argv: list[str]) -> list[str]:
+    """``--dt -1e-4`` as ``--dt=-1e-4``, so that a negative number is read as the option's
+    (bad) value; argparse would take ``-1e-4`` for an option and say the value is missing."""
+    takes_value = parser.value_options().union(
+        *(command.value_options() for command in parser.commands.values())
+    )
+    out: list[str] = []
+    i = 0
+    while i < len(argv):
+        word = argv[i]
+        if word == "--":
+            return out + argv[i:]
+        nxt = argv[i + 1] if i + 1 < len(argv) else ""
+        if word in takes_value and _NEGATIVE_NUMBER.match(nxt):
+            try:
+                float(nxt)
+            except ValueError:
+                pass
+            else:
+                out.append(f"{word}={nxt}")
+                i += 2
+                continue
+        out.append(word)
+        i += 1
+    return out
+
+
+def build_parser() -> _Parser:
     """The argument parser of the ``hopperpin`` command."""
     from .scenarios import SCENARIOS
 
-    parser = argparse.ArgumentParser(
+    parser = _Parser(
         prog=_PROG,
         description=_para(
             "Model, simulate, control and show a planar one-legged hopping robot with a "
@@ -116,23 +200,27 @@ def build_parser() -> argparse.ArgumentParser:
 
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    parser.commands = sub.choices  # type: ignore[assignment]
 
     # simulate ----------------------------------------------------------------
     sim = sub.add_parser(
         "simulate",
         help="run a scenario or a configuration file and write results, figures, animation",
         description=_para(
-            "Run a simulation and write into DIR: results.npz (every channel), results.csv, "
-            "summary.json (status, message, wall time, hop metrics), the paper's Figs. 6-11 "
+            "Run a simulation and write into DIR: results.npz (every channel; with --csv also "
+            "results.csv), summary.json (status, message, wall time, hop metrics), the "
+            "paper's Figs. 6-11 "
             "as PNG and SVG, and animation.html (a 3-D replay that plays offline in a web "
-            "browser). Options given here override the scenario's or the file's values."
+            "browser). Options given here override the scenario's or the file's values, "
+            "field by field, as the file overrides the scenario's."
         ),
         epilog=(
             "scenarios:\n"
             + "".join(f"  {name:<9} {_SCENARIO_HELP.get(name, '')}\n" for name in SCENARIOS)
             + "\nexamples:\n"
             "  hopperpin simulate --scenario paper --duration 6\n"
-            "  hopperpin simulate --config run.toml --out out/run1 --no-animation\n\n"
+            "  hopperpin simulate --config run.toml --out out/run1 --no-animation\n"
+            "  hopperpin simulate --set ground.normal_stiffness=2e4 --set sim.duration=5\n\n"
             "exit codes: 0 completed, 1 fell or diverged, 2 bad input, 130 interrupted"
         ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
@@ -165,7 +253,27 @@ def build_parser() -> argparse.ArgumentParser:
         "--log-every", metavar="K", type=int, help="record one sample every K physics steps"
     )
     sim.add_argument(
-        "--out", metavar="DIR", type=Path, help="output folder (default: out/<scenario name>)"
+        "--set",
+        metavar="FIELD=VALUE",
+        action="append",
+        help="set any field by its dotted name, as in a configuration file, e.g. "
+        "--set ground.normal_stiffness=2e4 --set sim.control_period=1e-3 (repeatable; VALUE "
+        'is a TOML literal: 1e-4, true, [0, 0.5, 0, 0.52, -1.05, 0.52], "text"; other '
+        "text is a string)",
+    )
+    sim.add_argument(
+        "--out",
+        metavar="DIR",
+        type=Path,
+        help="output folder (default: out/<the run's name>); a run's outputs replace the "
+        "previous run's there as a set",
+    )
+    sim.add_argument(
+        "--csv",
+        action="store_true",
+        help="also write results.csv, every channel as a column, one row per logged sample "
+        "(about 1.2 kB a row: 0.23 GB for the paper's 20 s at --log-every 1); from saved "
+        "results, in Python: SimResult.load('results.npz').to_csv('results.csv')",
     )
     sim.add_argument("--no-figures", action="store_true", help="do not write Figs. 6-11")
     sim.add_argument("--no-animation", action="store_true", help="do not write animation.html")
@@ -220,7 +328,11 @@ def build_parser() -> argparse.ArgumentParser:
         help="playback speed, simulated seconds per second (default: 1, real time)",
     )
     anim.add_argument("--fps", type=float, default=30.0, help="frames per second (default: 30)")
-    anim.add_argument("--open", action="store_true", help="open the viewer in a web browser")
+    anim.add_argument(
+        "--open",
+        action="store_true",
+        help="open the viewer (or, with --html, the file written) in a web browser",
+    )
     anim.add_argument(
         "--no-wait", action="store_true", help="play at once, without waiting for a browser"
     )
@@ -242,6 +354,44 @@ def build_parser() -> argparse.ArgumentParser:
     )
     info.add_argument("--urdf", metavar="PATH", type=Path, help="a hopper URDF file")
     info.set_defaults(func=cmd_info)
+
+    # export ------------------------------------------------------------------
+    export = sub.add_parser(
+        "export",
+        help="write the robot in another format (--mjcf: a MuJoCo model)",
+        description=_para(
+            "Write the robot as a MuJoCo model (MJCF), every mechanical value read from the "
+            "URDF through Pinocchio, on a ground plane whose contact is mapped from the "
+            "scenario's or the file's ground constants (K_n, D_n, mu), with its time step. "
+            "Load it with mujoco.MjModel.from_xml_path(FILE); its mass matrix equals "
+            "Pinocchio's."
+        ),
+        epilog="example:\n  hopperpin export --mjcf hopper.xml --set ground.normal_stiffness=2e4",
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    export.add_argument(
+        "--mjcf", metavar="FILE", type=Path, required=True, help="the MJCF file to write"
+    )
+    export_source = export.add_mutually_exclusive_group()
+    export_source.add_argument(
+        "--scenario",
+        metavar="NAME",
+        choices=list(SCENARIOS),
+        help=f"the ground and step of a shipped scenario: {', '.join(SCENARIOS)} (default: paper)",
+    )
+    export_source.add_argument(
+        "--config", metavar="FILE", type=Path, help="the ground and step of a configuration file"
+    )
+    export.add_argument(
+        "--urdf", metavar="PATH", type=Path, help="robot description (default: the shipped one)"
+    )
+    export.add_argument(
+        "--set",
+        metavar="FIELD=VALUE",
+        action="append",
+        help="set a field by its dotted name, as for simulate (e.g. --set sim.dt=2e-4)",
+    )
+    export.set_defaults(func=cmd_export)
     return parser
 
 
@@ -257,8 +407,11 @@ def main(argv: Sequence[str] | None = None) -> int:
         The exit code (see the module docstring).
     """
     parser = build_parser()
+    words = _attach_negative_values(parser, list(sys.argv[1:] if argv is None else argv))
     try:
-        args = parser.parse_args(None if argv is None else list(argv))
+        args, extras = parser.parse_known_args(words)
+        if extras:
+            parser.commands.get(args.command, parser).unrecognized(extras)
     except SystemExit as exc:  # --help, --version, or a usage error
         return exc.code if isinstance(exc.code, int) else EXIT_BAD_INPUT
     if args.command is None:
@@ -281,10 +434,17 @@ def main(argv: Sequence[str] | None = None) -> int:
     except OSError as exc:
         _error(_describe_os_error(exc))
         return EXIT_BAD_INPUT
+    except MemoryError as exc:  # a size no check caught first: still one line, not a traceback
+        _error(f"not enough memory: {' '.join(str(exc).split()) or 'an allocation failed'}")
+        return EXIT_BAD_INPUT
 
 
 def _error(message: str) -> None:
     print(f"{_PROG}: error: {message}", file=sys.stderr)
+
+
+def _warn(message: str) -> None:
+    print(f"{_PROG}: warning: {message}", file=sys.stderr)
 
 
 def describe_error(exc: BaseException) -> str:
@@ -309,13 +469,14 @@ def _describe_os_error(exc: OSError) -> str:
 
 
 # --------------------------------------------------------------------------- simulate
-#: Command-line options that override a run's parameters: option -> (group, field).
-_OVERRIDES: dict[str, tuple[str, str]] = {
-    "duration": ("sim", "duration"),
-    "dt": ("sim", "dt"),
-    "log_every": ("sim", "log_every"),
-    "integrator": ("sim", "integrator"),
-    "desired_speed": ("controller", "desired_speed"),
+#: Command-line options that set a run's fields: option dest -> dotted field name.
+OPTION_FIELDS: dict[str, str] = {
+    "duration": "sim.duration",
+    "dt": "sim.dt",
+    "log_every": "sim.log_every",
+    "integrator": "sim.integrator",
+    "desired_speed": "controller.desired_speed",
+    "urdf": "model.path",
 }
 
 
@@ -323,34 +484,82 @@ def _option(dest: str) -> str:
     return "--" + dest.replace("_", "-")
 
 
+def parse_set(text: str) -> tuple[str, Any]:
+    """``FIELD=VALUE`` of ``--set``: the dotted field and the value read as a TOML literal.
+
+    ``1e-4``, ``true``, ``[0, 0.5, 0, 0.52, -1.05, 0.52]`` and ``"text"`` are
+    TOML literals; anything else (``linearly_implicit_euler``, ``my run``) is
+    taken as a string.
+
+    Raises:
+        InputError: No ``=``, or nothing before it.
+    """
+    name, sep, raw = text.partition("=")
+    name = name.strip()
+    if not sep or not name:
+        raise InputError(f"--set {text!r}: expected FIELD=VALUE, e.g. --set sim.duration=3")
+    raw = raw.strip()
+    try:
+        doc = tomllib.loads(f"value = {raw}")
+    except tomllib.TOMLDecodeError:
+        return name, raw
+    return name, doc["value"] if list(doc) == ["value"] else raw
+
+
+def option_overrides(args: argparse.Namespace) -> dict[str, tuple[str, Any]]:
+    """The fields ``simulate``'s options set: dotted name -> (the option, the value).
+
+    Raises:
+        InputError: A field set by two options, or a malformed ``--set``.
+    """
+    out: dict[str, tuple[str, Any]] = {}
+
+    def put(field: str, option: str, value: Any) -> None:
+        if field in out:
+            raise InputError(f"{option}: {field} is already set by {out[field][0]}")
+        out[field] = (option, value)
+
+    for dest, field in OPTION_FIELDS.items():
+        value = getattr(args, dest, None)
+        if value is not None:
+            put(field, _option(dest), str(value) if isinstance(value, Path) else value)
+    for text in getattr(args, "set", None) or ():
+        field, value = parse_set(text)
+        put(field, "--set", value)
+    return out
+
+
 def run_config_from_args(args: argparse.Namespace) -> Any:
     """The RunConfig that ``simulate``'s options describe.
+
+    The base is the scenario or the configuration file; the options are
+    applied over it by :meth:`~hopperpin.scenarios.RunConfig.with_overrides`,
+    as the file's own fields were. No step-size warning is issued here (the
+    command checks the final configuration once, :func:`cmd_simulate`).
 
     Raises:
         InputError, ConfigError, ParameterError: A bad option or file.
     """
     from .scenarios import get_scenario
 
-    if args.config is not None:
-        if not args.config.is_file():
-            raise InputError(f"--config {args.config}: no such configuration file")
-        from .config import load_config
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", StiffnessWarning)
+        if args.config is not None:
+            if not args.config.is_file():
+                raise InputError(f"--config {args.config}: no such configuration file")
+            from .config import load_config
 
-        cfg = load_config(args.config)
-    else:
-        cfg = get_scenario(args.scenario or "paper")
-    for dest, (group, name) in _OVERRIDES.items():
-        value = getattr(args, dest, None)
-        if value is None:
-            continue
+            cfg = load_config(args.config)
+        else:
+            cfg = get_scenario(args.scenario or "paper")
+        given = option_overrides(args)
         try:
-            params = replace(getattr(cfg, group), **{name: value})
+            return cfg.with_overrides({field: value for field, (_, value) in given.items()})
         except ParameterError as exc:
-            raise InputError(f"{_option(dest)} {value!r}: {exc}") from exc
-        cfg = replace(cfg, **{group: params})
-    if getattr(args, "urdf", None) is not None:
-        cfg = replace(cfg, model_path=str(args.urdf))
-    return cfg
+            if exc.field in given:
+                raise InputError(f"{given[exc.field][0]}: {exc}") from exc
+            options = ", ".join(dict.fromkeys(option for option, _ in given.values()))
+            raise InputError(f"{exc} (with {options})") from exc
 
 
 def _check_optional(figures: bool, animation: bool) -> None:
@@ -360,14 +569,16 @@ def _check_optional(figures: bool, animation: bool) -> None:
             import matplotlib  # noqa: F401
         except ImportError as exc:
             raise InputError(
-                "the figures need matplotlib: pip install 'hopperpin[viz]', or pass --no-figures"
+                "the figures need matplotlib, which hopperpin depends on but which is not "
+                "installed: pip install matplotlib, or pass --no-figures"
             ) from exc
     if animation:
         try:
             import meshcat  # noqa: F401
         except ImportError as exc:
             raise InputError(
-                "the animation needs meshcat: pip install 'hopperpin[viz]', or pass --no-animation"
+                "the animation needs meshcat, which hopperpin depends on but which is not "
+                "installed: pip install meshcat, or pass --no-animation"
             ) from exc
 
 
@@ -409,11 +620,19 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     figures = not args.no_figures
     animation = not args.no_animation
     _check_optional(figures, animation)
-    out_dir = args.out if args.out is not None else Path("out") / cfg.name
-    if out_dir.exists() and not out_dir.is_dir():
-        raise InputError(f"--out {out_dir}: exists and is not a folder")
+    from .outputs import OutputFolder, check_writable, safe_name
+
+    out_dir = args.out if args.out is not None else Path("out") / safe_name(cfg.name)
+    try:
+        check_writable(out_dir)
+    except OSError as exc:
+        raise InputError(f"--out {out_dir}: {exc.filename}: {exc.strerror}") from exc
     hopper = cfg.load_model()
-    out_dir.mkdir(parents=True, exist_ok=True)
+    from .scenarios import step_size_warning
+
+    advice = step_size_warning(cfg, hopper)
+    if advice is not None:
+        _warn(advice)
     say: Callable[[str], None] = (lambda _msg: None) if args.quiet else print
 
     progress = _Progress(cfg.sim.duration, enabled=not args.quiet and sys.stderr.isatty())
@@ -422,36 +641,57 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     finally:
         progress.close()
     code = _STATUS_EXIT.get(result.status, EXIT_RUN_FAILED)
-    say(f"{result.status}: {result.message}")
+    outcome = status_line(result)
+    if code == EXIT_OK:
+        say(outcome)
 
-    written: list[Path] = []
+    # Written into a staging folder, then published as a set over the previous run's outputs.
+    folder = OutputFolder(out_dir)
+    stage = folder.staging
+    table = ""
     try:
-        written.append(result.save(out_dir / "results.npz"))
-        written.append(result.to_csv(out_dir / "results.csv"))
+        result.save(stage / "results.npz")
+        if args.csv:
+            result.to_csv(stage / "results.csv")
         summary, table = _summary(result, cfg, wall0, out_dir)
-        written.append(_write_json(out_dir / "summary.json", summary))
+        _write_json(stage / "summary.json", summary)
         if figures:
             from .plots import save_figures
 
-            written.extend(save_figures(result, out_dir))
+            save_figures(result, stage)
         if animation:
             from .viz import export_html
 
-            written.append(export_html(result, out_dir / "animation.html", hopper=hopper))
-    except KeyboardInterrupt:
+            export_html(result, stage / "animation.html", hopper=hopper)
+    except BaseException as exc:
+        written = folder.publish()  # what is complete replaces the previous run's outputs
+        if not isinstance(exc, KeyboardInterrupt):
+            raise
         _error(
             f"interrupted while writing the outputs; complete files in {out_dir}: "
             f"{', '.join(p.name for p in written) or 'none'}"
         )
         return EXIT_INTERRUPTED
+    written = folder.publish()
     if table:
         say(table)
     say(f"wrote {len(written)} files to {out_dir}")
-    if code == EXIT_INTERRUPTED:
-        _error(f"interrupted; the results so far are saved in {out_dir}")
-    elif code != EXIT_OK:
-        _error(f"{result.message}; the results so far are saved in {out_dir}")
+    if code != EXIT_OK:
+        print(f"{_PROG}: {outcome}; the results so far are saved in {out_dir}", file=sys.stderr)
     return code
+
+
+def status_line(result: Any) -> str:
+    """How a run ended, in one line: its message, led by its status unless it says it.
+
+    ``completed: simulated 20 s in 200000 steps``, ``diverged: the state became
+    non-finite at ...``, but ``the robot fell at ...`` and ``interrupted at ...``
+    as they are.
+    """
+    message = " ".join(str(result.message).split())
+    if re.search(rf"\b{re.escape(result.status)}\b", message):
+        return message
+    return f"{result.status}: {message}" if message else result.status
 
 
 def _summary(result: Any, cfg: Any, wall0: float, out_dir: Path) -> tuple[dict[str, Any], str]:
@@ -528,18 +768,94 @@ def cmd_animate(args: argparse.Namespace) -> int:
     from . import viz
 
     result = _load_results(args.results)
+    _check_replay_memory(result, args)
     if args.html is not None:
         path = viz.export_html(result, args.html, fps=args.fps)
         print(f"wrote {path}")
+        if args.open and not _open_in_browser(Path(path).resolve().as_uri()):
+            _warn(f"--open: no web browser could be opened here; open {path} in one yourself")
         return EXIT_OK
+    open_browser = args.open
+    if open_browser and not _browser_available():
+        _warn("--open: no web browser can be opened here; open the viewer's address yourself")
+        open_browser = False
     viz.replay(
         result,
         speed=args.speed,
         fps=args.fps,
-        open_browser=args.open,
+        open_browser=open_browser,
         wait_for_browser=not args.no_wait,
         keep_open=args.keep_open,
     )
+    return EXIT_OK
+
+
+#: Memory per frame of a replay [bytes]: the live replay's frame schedule (48 measured) and
+#: the HTML export's recorded animation (11-12 kB measured with tracemalloc at 300-1000 fps
+#: on the drop scenario), with a margin; tests/test_cli.py holds them above the measurement.
+LIVE_FRAME_BYTES = 64
+HTML_FRAME_BYTES = 16_000
+
+
+def _check_replay_memory(result: Any, args: argparse.Namespace) -> None:
+    """Refuse a frame rate (or a slow speed) whose frames would not fit in memory.
+
+    Raises:
+        InputError: One line naming the option and the memory it would need.
+    """
+    from .memory import check_fits
+
+    t = result.t
+    span = float(t[-1] - t[0]) if len(t) else 0.0
+    if args.html is not None:
+        frames = math.floor(span * max(1, round(args.fps))) + 1
+        per_frame, what, option = HTML_FRAME_BYTES, "the HTML replay", f"--fps {args.fps:g}"
+        advice = "lower --fps"
+    else:
+        frames = span * args.fps / args.speed + 1
+        frames = math.floor(frames) if math.isfinite(frames) else frames
+        per_frame, what = LIVE_FRAME_BYTES, "the replay"
+        option = f"--fps {args.fps:g}" + (f" at --speed {args.speed:g}" if args.speed != 1 else "")
+        advice = "lower --fps or raise --speed"
+    try:
+        check_fits(
+            frames * per_frame, field=option, value=args.fps, what=f"{frames:.4g} frames of {what}"
+        )
+    except ParameterError as exc:
+        raise InputError(f"{option}: {exc.reason}; {advice}") from exc
+
+
+def _browser_available() -> bool:
+    """True if Python's :mod:`webbrowser` finds a browser to open a page in."""
+    import webbrowser
+
+    try:
+        webbrowser.get()
+    except webbrowser.Error:
+        return False
+    return True
+
+
+def _open_in_browser(url: str) -> bool:
+    """Open ``url`` in a web browser; False if none could be opened."""
+    import webbrowser
+
+    if not _browser_available():
+        return False
+    try:
+        return bool(webbrowser.open(url))
+    except webbrowser.Error:
+        return False
+
+
+# --------------------------------------------------------------------------- export
+def cmd_export(args: argparse.Namespace) -> int:
+    """``hopperpin export``: the robot as a MuJoCo model."""
+    from .mjcf import write_mjcf
+
+    cfg = run_config_from_args(args)
+    path = write_mjcf(cfg.load_model(), args.mjcf, cfg.ground, dt=cfg.sim.dt)
+    print(f"wrote {path} (MuJoCo MJCF; load it with mujoco.MjModel.from_xml_path)")
     return EXIT_OK
 
 

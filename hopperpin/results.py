@@ -24,7 +24,6 @@ map; see tests/test_sim.py).
 
 from __future__ import annotations
 
-import csv
 import json
 import os
 from dataclasses import dataclass, field
@@ -133,13 +132,33 @@ CHANNELS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
 EVENT_KINDS = ("touchdown", "liftoff")
 
 
+#: The first bytes of a zip archive (an ``.npz``; the second one is an empty archive).
+_ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
+#: The first bytes of a single ``.npy`` array.
+_NPY_MAGIC = b"\x93NUMPY"
+
+
 def _read_npz(src: Path) -> dict[str, np.ndarray]:
     """Every array of an ``.npz``, refusing pickles, as ResultsFormatError on any failure."""
+    try:
+        with open(src, "rb") as handle:
+            head = handle.read(6)
+    except FileNotFoundError as exc:
+        raise ResultsFormatError(f"{src}: no such results file") from exc
+    except IsADirectoryError as exc:
+        raise ResultsFormatError(f"{src}: a folder, not a hopperpin results file") from exc
+    except OSError as exc:
+        raise ResultsFormatError(f"{src}: cannot read: {exc.strerror or exc}") from exc
+    if head.startswith(_NPY_MAGIC):
+        raise ResultsFormatError(f"{src}: a single .npy array, not a .npz results file")
+    if not head.startswith(_ZIP_MAGIC):
+        what = "an empty file" if not head else "not an .npz archive"
+        raise ResultsFormatError(f"{src}: not a hopperpin results file ({what})")
     try:
         npz = np.load(src, allow_pickle=False)
     except FileNotFoundError as exc:
         raise ResultsFormatError(f"{src}: no such results file") from exc
-    except Exception as exc:  # not a zip nor .npy (numpy then suspects a pickle), OSError
+    except Exception as exc:  # a damaged zip archive, OSError
         raise ResultsFormatError(
             f"{src}: not a readable .npz results file: corrupted, truncated or of another "
             f"kind ({type(exc).__name__}: {exc})"
@@ -333,16 +352,29 @@ class SimResult:
         return cols
 
     def to_csv(self, path: str | os.PathLike[str]) -> Path:
-        """Write every channel as CSV columns (atomically). Returns the path."""
+        """Write every channel as CSV columns (atomically). Returns the path.
+
+        A header row of the column names of :meth:`columns`, then one row per
+        sample, each line ending in a newline. Floats are written with 17 significant
+        digits (``%.17g``), which read back to the same float (NaN as ``nan``,
+        infinities as ``inf``, ``-inf``); integer channels as integers. Each row
+        is formatted by one format string, a block of rows at a time, with no
+        loop over values in Python.
+        """
         cols = self.columns()
         names = list(cols)
         data = np.column_stack([cols[k].astype(float) for k in names])
+        row = ",".join("%d" if cols[k].dtype.kind in "iub" else "%.17g" for k in names) + "\n"
         with atomic_write(path, "w") as handle:
-            writer = csv.writer(handle)
-            writer.writerow(names)
-            for row in data:
-                writer.writerow([repr(float(x)) for x in row])
+            handle.write(",".join(names) + "\n")
+            for start in range(0, len(data), _CSV_BLOCK):
+                block = data[start : start + _CSV_BLOCK].tolist()
+                handle.write("".join([row % tuple(values) for values in block]))
         return Path(path)
+
+
+#: Rows formatted at a time by :meth:`SimResult.to_csv`.
+_CSV_BLOCK = 4096
 
 
 EVENT_DTYPE = np.dtype([("t", "f8"), ("point", "i1"), ("kind", "i1")])

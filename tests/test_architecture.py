@@ -26,7 +26,7 @@ PACKAGE = Path(hopperpin.__file__).parent
 #: The layers, lowest first. ``files`` and ``exceptions`` are the foundations every
 #: layer may use; ``control.*`` and ``viz.*`` count as ``control`` and ``viz``.
 LAYERS: list[tuple[str, set[str]]] = [
-    ("foundations", {"exceptions", "files"}),
+    ("foundations", {"exceptions", "files", "memory", "outputs"}),
     ("params", {"params"}),
     ("model", {"model"}),
     ("dynamics | contact", {"dynamics", "contact"}),
@@ -47,7 +47,7 @@ LAYERS: list[tuple[str, set[str]]] = [
         },
     ),
     ("analysis", {"zmp", "metrics", "stability"}),
-    ("plots | viz", {"plots", "viz"}),
+    ("plots | viz", {"plots", "viz", "mjcf"}),
     ("cli", {"cli"}),
 ]
 LAYER_OF = {module: rank for rank, (_, modules) in enumerate(LAYERS) for module in modules}
@@ -62,6 +62,8 @@ ALLOWED: dict[str, set[str]] = {
     "model": {"exceptions"},
     "dynamics": {"model"},
     "contact": {"params"},
+    "memory": {"exceptions"},
+    "outputs": set(),
     "control": {"control", "dynamics", "model", "params", "exceptions"},
     "results": {"exceptions", "files", "plots", "metrics"},
     "derived": {"control", "model", "params", "zmp"},
@@ -74,7 +76,8 @@ ALLOWED: dict[str, set[str]] = {
     "batch": {"control", "engine", "exceptions", "model", "params", "recording", "reference"}
     | {"results", "sim"},
     "scenarios": {"control", "exceptions", "model", "params", "results", "sim"},
-    "config": {"control", "exceptions", "model", "params", "scenarios"},
+    "config": {"exceptions", "model", "params", "scenarios"},
+    "mjcf": {"exceptions", "model", "params", "results"},
     "zmp": {"results"},
     "metrics": {"files", "results", "zmp"},
     "stability": {"exceptions"},

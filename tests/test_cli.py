@@ -47,9 +47,8 @@ def simulate_bare(*args: str) -> int:
 
 def test_simulate_writes_every_output(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     out = tmp_path / "run"
-    code = cli.main(
-        ["simulate", "--scenario", "drop", "--duration", "0.3", "--out", str(out), "--no-animation"]
-    )
+    argv = ["simulate", "--scenario", "drop", "--duration", "0.3", "--out", str(out)]
+    code = cli.main([*argv, "--no-animation", "--csv"])
     captured = capsys.readouterr()
     assert code == 0, captured.err
     assert "completed" in captured.out
@@ -80,7 +79,7 @@ def test_simulate_animation_and_no_figures(drop_run: Path, tmp_path: Path) -> No
     out = tmp_path / "bare"
     code = simulate_bare("--scenario", "drop", "--duration", "0.05", "--out", str(out))
     assert code == 0
-    assert sorted(p.name for p in out.iterdir()) == ["results.csv", "results.npz", "summary.json"]
+    assert sorted(p.name for p in out.iterdir()) == ["results.npz", "summary.json"]  # CSV: --csv
 
 
 def test_overrides_are_applied(tmp_path: Path) -> None:
@@ -210,7 +209,10 @@ def test_interrupt_during_run_saves_results_so_far(
     finally:
         timer.cancel()
     assert code == cli.EXIT_INTERRUPTED
-    assert "interrupted" in capsys.readouterr().err
+    captured = capsys.readouterr()
+    said = captured.out + captured.err
+    assert said.count("interrupted") == 1, said  # no "interrupted: interrupted at"
+    assert "interrupted at t = 0.1" in captured.err
     result = SimResult.load(out / "results.npz")
     assert result.status == "interrupted"
     assert 0.0 < result.t[-1] < 2000.0
@@ -287,6 +289,10 @@ def test_plot_refuses_a_corrupt_file(tmp_path: Path, capsys: pytest.CaptureFixtu
     assert cli.main(["plot", str(bad)]) == 2
     err = capsys.readouterr().err
     assert str(bad) in err and "Traceback" not in err
+    assert (
+        err.strip()
+        == f"hopperpin: error: {bad}: not a hopperpin results file (not an .npz archive)"
+    )
 
 
 def test_animate_html_and_live(
@@ -317,7 +323,9 @@ def test_help_explains_commands_and_exit_codes(capsys: pytest.CaptureFixture[str
         assert word in text
     assert cli.main(["simulate", "--help"]) == 0
     text = capsys.readouterr().out
-    for word in ("--scenario", "--config", "--duration", "--no-figures", "drop", "exit codes"):
+    for word in ("--scenario", "--config", "--duration", "--no-figures", "--csv", "--set"):
+        assert word in text
+    for word in ("results.csv", "to_csv", "drop", "exit codes"):
         assert word in text
     assert cli.main([]) == 2
 
@@ -335,3 +343,212 @@ def test_module_entry_point(tmp_path: Path) -> None:
     )
     assert proc.returncode == 0
     assert "nq=6" in proc.stdout
+
+
+# --------------------------------------------------------------------------- usage errors
+@pytest.mark.parametrize(
+    ("argv", "words"),
+    [
+        (["simulate", "--dur", "1"], "unrecognized option --dur; did you mean --duration?"),
+        (["simulate", "--durtion", "1"], "unrecognized option --durtion; did you mean --duration?"),
+        (["simulate", "--no-fig"], "did you mean --no-figures?"),
+        (["simulat"], "did you mean simulate?"),
+        (["simulate", "--scenario", "dorp"], "did you mean drop?"),
+        (["animate", "x.npz", "--spede", "2"], "did you mean --speed?"),
+        (["simulate", "stray"], "unexpected argument 'stray'"),
+        (["--verison"], "did you mean --version?"),
+    ],
+)
+def test_usage_error_is_one_line_with_a_suggestion(
+    argv: list[str], words: str, capsys: pytest.CaptureFixture[str]
+) -> None:
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err
+    assert len(err.strip().splitlines()) == 1, err
+    assert words in err
+    assert "--help" in err
+
+
+def test_negative_number_is_read_as_the_options_value(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    code = simulate_bare("--scenario", "drop", "--dt", "-1e-4", "--out", str(tmp_path / "o"))
+    err = capsys.readouterr().err
+    assert code == 2
+    assert "expected one argument" not in err
+    assert "--dt: sim.dt = -0.0001: must be > 0.0 [s]" in err
+    out = tmp_path / "neg"
+    args = ("--scenario", "in_place", "--desired-speed", "-.5", "--duration", "0.01")
+    assert simulate_bare(*args, "--out", str(out)) == 0
+    assert SimResult.load(out / "results.npz").meta["config"]["controller"]["desired_speed"] == -0.5
+
+
+def test_run_outcome_is_said_once(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    limp = ["--scenario", "drop", "--set", "controller_kind=zero", "--duration", "1"]
+    code = cli.main(
+        ["simulate", *limp, "--out", str(tmp_path / "o"), "--no-figures", "--no-animation"]
+    )
+    captured = capsys.readouterr()
+    assert code == 1
+    assert "fell" not in captured.out
+    lines = [line for line in captured.err.splitlines() if "fell" in line]
+    assert len(lines) == 1 and lines[0].count("fell") == 1, captured.err
+    assert "saved in" in lines[0]
+
+
+@pytest.mark.parametrize(
+    ("status", "message", "line"),
+    [
+        ("completed", "simulated 1 s in 10000 steps", "completed: simulated 1 s in 10000 steps"),
+        ("fell", "the robot fell at t = 0.5 s", "the robot fell at t = 0.5 s"),
+        ("interrupted", "interrupted at t = 0.1 s", "interrupted at t = 0.1 s"),
+        ("diverged", "the state became non-finite", "diverged: the state became non-finite"),
+    ],
+)
+def test_status_line_repeats_no_word(status: str, message: str, line: str) -> None:
+    from types import SimpleNamespace
+
+    assert cli.status_line(SimpleNamespace(status=status, message=message)) == line
+
+
+def test_open_without_a_browser_says_so(
+    drop_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    import webbrowser
+
+    from hopperpin import viz
+
+    def no_browser(*args: object, **kwargs: object) -> None:
+        raise webbrowser.Error("could not locate runnable browser")
+
+    monkeypatch.setattr(webbrowser, "get", no_browser)
+    seen: dict[str, object] = {}
+    monkeypatch.setattr(viz, "replay", lambda result, **kwargs: seen.update(kwargs))
+    assert cli.main(["animate", str(drop_run / "results.npz"), "--open", "--no-wait"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--open" in err[0] and "no web browser" in err[0]
+    assert seen["open_browser"] is False
+    page = tmp_path / "r.html"
+    assert cli.main(["animate", str(drop_run / "results.npz"), "--html", str(page), "--open"]) == 0
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "--open" in err[0] and str(page) in err[0]
+    assert page.is_file()
+
+
+# --------------------------------------------------------------------------- sizes from user input
+@pytest.mark.parametrize(
+    "extra", [["--fps", "1e9", "--html", "{tmp}/r.html"], ["--fps", "1e12"], ["--speed", "1e-300"]]
+)
+def test_replay_too_large_for_memory_is_refused_before_allocating(
+    drop_run: Path,
+    tmp_path: Path,
+    monkeypatch: pytest.MonkeyPatch,
+    capsys: pytest.CaptureFixture[str],
+    extra: list[str],
+) -> None:
+    from hopperpin import viz
+
+    def must_not_run(*args: object, **kwargs: object) -> None:
+        raise AssertionError("the replay was started")
+
+    monkeypatch.setattr(viz, "replay", must_not_run)
+    monkeypatch.setattr(viz, "export_html", must_not_run)
+    argv = ["animate", str(drop_run / "results.npz"), *(a.format(tmp=tmp_path) for a in extra)]
+    assert cli.main(argv) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1, err
+    assert extra[0] in err[0] and "of memory" in err[0] and "available" in err[0]
+    assert list(tmp_path.iterdir()) == []
+
+
+def _peak_bytes(call) -> int:
+    import tracemalloc
+
+    tracemalloc.start()
+    try:
+        call()
+        return tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+
+
+def test_replay_memory_estimate_is_above_the_measured_cost(drop_run: Path, tmp_path: Path) -> None:
+    """The per-frame sizes the check uses hold the replay's real peak memory (tracemalloc),
+    measured as the growth between two frame rates so that fixed costs cancel."""
+    from hopperpin import viz
+
+    result = SimResult.load(drop_run / "results.npz")
+    span = result.t[-1] - result.t[0]
+    viz.export_html(result, tmp_path / "warm.html", fps=30)  # imports and caches
+    low, high = 400, 1600
+    grow = _peak_bytes(lambda: viz.export_html(result, tmp_path / "b.html", fps=high))
+    grow -= _peak_bytes(lambda: viz.export_html(result, tmp_path / "a.html", fps=low))
+    per_frame = grow / ((high - low) * span)
+    assert 0 < per_frame <= cli.HTML_FRAME_BYTES, per_frame
+    scene = viz.HopperScene.__new__(viz.HopperScene)  # the schedule needs only the samples
+    scene.result = result
+    n = 10**6
+    live = _peak_bytes(lambda: scene.sample_indices(n / span)) / n
+    assert 0 < live <= cli.LIVE_FRAME_BYTES, live
+
+
+def test_check_fits_refuses_what_the_memory_cannot_hold(monkeypatch: pytest.MonkeyPatch) -> None:
+    from hopperpin import ParameterError, memory
+
+    monkeypatch.setattr(memory, "available_memory", lambda: 2_000_000_000)
+    memory.check_fits(1.9e9, field="sim.duration", value=1e3, what="the log")
+    with pytest.raises(ParameterError) as info:
+        memory.check_fits(2.1e9, field="sim.duration", value=1e9, what="the log")
+    assert info.value.field == "sim.duration" and info.value.value == 1e9
+    assert str(info.value) == (
+        "sim.duration = 1000000000.0: the log would need about 2.1 GB of memory, "
+        "more than the 2 GB available"
+    )
+    monkeypatch.setattr(memory, "available_memory", lambda: None)
+    memory.check_fits(1e30, field="x", value=1, what="it")  # cannot tell: let it try
+    with pytest.raises(ParameterError, match="unboundedly many"):
+        memory.check_fits(float("inf"), field="x", value=1, what="it")
+
+
+def test_available_memory_is_a_plausible_size() -> None:
+    from hopperpin.memory import available_memory
+
+    free = available_memory()
+    assert free is None or 10**6 < free < 10**15
+
+
+def test_parameter_error_from_the_run_exits_2_in_one_line(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """A size check inside the run (a ParameterError naming the field) is bad input."""
+    from hopperpin import ParameterError
+    from hopperpin.scenarios import RunConfig
+
+    def too_big(self: RunConfig, *args: object, **kwargs: object) -> None:
+        raise ParameterError(
+            "sim.duration = 1e9: the log would need about 5 TB of memory",
+            field="sim.duration",
+            value=1e9,
+        )
+
+    monkeypatch.setattr(RunConfig, "run", too_big)
+    code = cli.main(["simulate", "--duration", "1e9", "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert err == ["hopperpin: error: sim.duration = 1e9: the log would need about 5 TB of memory"]
+
+
+def test_memory_error_is_one_line_not_a_traceback(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    from hopperpin.scenarios import RunConfig
+
+    def out_of_memory(self: RunConfig, *args: object, **kwargs: object) -> None:
+        raise MemoryError("Unable to allocate 7.28 TiB for an array with shape (1000000000001,)")
+
+    monkeypatch.setattr(RunConfig, "run", out_of_memory)
+    code = cli.main(["simulate", "--duration", "1e9", "--out", str(tmp_path / "o"), "--quiet"])
+    err = capsys.readouterr().err.strip().splitlines()
+    assert code == 2
+    assert len(err) == 1 and err[0].startswith("hopperpin: error: not enough memory: Unable")
+    assert not (tmp_path / "o").exists()

@@ -131,8 +131,35 @@ def test_corrupted_file(saved: Path) -> None:
 def test_random_bytes(tmp_path: Path) -> None:
     path = tmp_path / "noise.npz"
     path.write_bytes(np.random.default_rng(0).bytes(5000))
-    with pytest.raises(ResultsFormatError, match=r"noise\.npz: not a readable"):
+    with pytest.raises(ResultsFormatError, match=r"noise\.npz: not a hopperpin results file"):
         SimResult.load(path)
+
+
+@pytest.mark.parametrize(
+    ("content", "words"),
+    [
+        (b"t,q_x\n0.0,0.0\n", "not a hopperpin results file (not an .npz archive)"),
+        (b"", "not a hopperpin results file (an empty file)"),
+        (b"\x80\x04\x95 a pickle", "not a hopperpin results file (not an .npz archive)"),
+        (b"PK\x03\x04 then nothing", "corrupted, truncated"),
+    ],
+)
+def test_a_file_that_is_not_an_npz_is_named_so(tmp_path: Path, content: bytes, words: str) -> None:
+    path = tmp_path / "results.npz"
+    path.write_bytes(content)
+    with pytest.raises(ResultsFormatError) as info:
+        SimResult.load(path)
+    assert str(info.value).startswith(f"{path}: ")
+    assert words in str(info.value)
+    assert "pickle" not in str(info.value)  # no numpy advice about allow_pickle
+
+
+def test_a_single_npy_or_a_folder_is_not_a_results_file(tmp_path: Path) -> None:
+    np.save(tmp_path / "a.npy", np.zeros(3))
+    with pytest.raises(ResultsFormatError, match=r"a\.npy: a single \.npy array"):
+        SimResult.load(tmp_path / "a.npy")
+    with pytest.raises(ResultsFormatError, match="a folder, not a hopperpin results file"):
+        SimResult.load(tmp_path)
 
 
 @pytest.mark.parametrize("fraction", [0.0, 0.1, 0.5, 0.99])
@@ -266,6 +293,34 @@ def test_csv_has_a_header_and_one_row_per_sample(result: SimResult, tmp_path: Pa
         np.testing.assert_array_equal(table[:, j], cols[name].astype(float), err_msg=name)
     np.testing.assert_array_equal(table[:, header.index("q_theta1")], result.q[:, 3])
     np.testing.assert_array_equal(table[:, header.index("ground_toe_z")], result.ground[:, 1, 1])
+
+
+def test_csv_round_trips_extreme_values_and_writes_integers_as_integers(
+    result: SimResult, tmp_path: Path
+) -> None:
+    arrays = {name: arr[:6].copy() for name, arr in result.arrays.items()}
+    extremes = [np.inf, -np.inf, np.nan, 5e-324, -0.0, 0.1 + 0.2]
+    arrays["zmp_cop"] = np.array(extremes)
+    arrays["q"][:, 1] = [1e308, -1e-308, 2.0**-1074, 1 / 3, 123456789.123456789, 1e16 + 2]
+    arrays["contact_mode"][:] = [[0, 1], [2, 0], [1, 1], [0, 0], [2, 2], [1, 0]]
+    small = SimResult(result.status, result.message, arrays)
+    path = small.to_csv(tmp_path / "x.csv")
+    with open(path, newline="", encoding="utf-8") as fh:
+        rows = list(csv.reader(fh))
+    header, body = rows[0], rows[1:]
+    table = np.array(body, dtype=float)
+    for j, name in enumerate(header):
+        np.testing.assert_array_equal(table[:, j], small.columns()[name].astype(float), name)
+    assert [row[header.index("contact_mode_heel")] for row in body] == [
+        "0",
+        "2",
+        "1",
+        "0",
+        "2",
+        "1",
+    ]
+    assert [row[header.index("zmp_cop")] for row in body][:3] == ["inf", "-inf", "nan"]
+    assert np.signbit(table[4, header.index("zmp_cop")])  # -0.0 stays negative
 
 
 # ---------------------------------------------------------------- atomic_write
