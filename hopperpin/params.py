@@ -318,14 +318,14 @@ class SimParams:
 
     dt: float = _param(1.0e-4, "dt", "s", minimum=0.0, strict=True)
     """Physics step [s]. Chosen from the convergence study (see docs)."""
-    control_period: float | None = _param(1.0e-4, "", "s", minimum=0.0, strict=True, optional=True)
+    control_period: float | None = _param(None, "", "s", minimum=0.0, strict=True, optional=True)
     """Control period [s]: the controller runs every ``control_period`` seconds and its
-    torques are held in between. A whole multiple of ``dt`` (to a relative 1e-9); ``None``:
-    the controller runs at every physics step. The default, 1e-4 s (10 kHz), is the rate
-    the paper's results are computed at. It is part of the controller, not of the
-    numerics: it is kept in seconds when ``dt`` changes (so a ``dt`` it is not a multiple
-    of is refused), and a finer step converges to the same sampled-data system
-    (docs/convergence.md)."""
+    torques are held in between. A whole multiple of ``dt`` (to a relative 1e-9); ``None``
+    (the default): the controller runs at every physics step. The shipped scenarios set
+    1e-4 s (10 kHz), the rate the paper's results are computed at: the rate is part of
+    the controller, not of the numerics, so it is kept in seconds when ``dt`` changes (a
+    ``dt`` it is not a multiple of is refused) and a finer step converges to the same
+    sampled-data system (docs/convergence.md)."""
     duration: float = _param(20.0, "", "s", minimum=0.0, strict=True)
     """Simulated time [s]."""
     log_every: int = _param(10, "", "1", minimum=1, integer=True)

@@ -57,6 +57,10 @@ from .sim import simulate
 #: The paper's initial configuration (Section IV), as x, z, beta, theta1, theta2, theta3.
 PAPER_INITIAL_Q: tuple[float, ...] = (0.0, 0.5, 0.0, math.pi / 6, -math.pi / 3, math.pi / 6)
 
+#: The controllers' rate in the shipped scenarios [s]: 10 kHz, the rate the paper's
+#: results are computed at (see ``SimParams.control_period``).
+CONTROL_PERIOD = 1.0e-4
+
 #: Controller kinds a RunConfig can name.
 CONTROLLERS: tuple[str, ...] = ("hopping", "hold", "zero")
 
@@ -128,7 +132,7 @@ class RunConfig:
     ground: GroundParams = field(default_factory=GroundParams)
     controller: ControllerParams = field(default_factory=ControllerParams)
     flight_plan: FlightPlan = field(default_factory=FlightPlan)
-    sim: SimParams = field(default_factory=SimParams)
+    sim: SimParams = field(default_factory=lambda: SimParams(control_period=CONTROL_PERIOD))
     initial: InitialState = field(default_factory=InitialState)
 
     def __post_init__(self) -> None:
@@ -256,6 +260,21 @@ class RunConfig:
             try:
                 top[group] = replace(getattr(self, group), **changes)
             except ParameterError as exc:
+                if (
+                    group == "sim"
+                    and exc.field == "control_period"
+                    and ("control_period" not in changes)
+                ):
+                    # The step changed, the controller's rate did not: say so of the step.
+                    period = self.sim.control_period
+                    raise _override_error(
+                        "sim.dt",
+                        changes.get("dt", self.sim.dt),
+                        f"does not divide sim.control_period = {period!r} s, the "
+                        "controller's rate, which is kept when the step changes; set "
+                        "sim.control_period too (a whole multiple of the step)",
+                        source,
+                    ) from None
                 raise _override_error(
                     f"{group}.{exc.field}", exc.value, exc.reason or str(exc), source
                 ) from None
@@ -450,7 +469,7 @@ def _drop() -> RunConfig:
         name="drop",
         controller_kind="hold",
         controller=ControllerParams(flight_kp=1000.0, flight_kd=10.0),
-        sim=SimParams(duration=3.0),
+        sim=SimParams(duration=3.0, control_period=CONTROL_PERIOD),
         initial=InitialState(q=(0.0, 0.07, 0.0, math.pi / 6, -math.pi / 3, math.pi / 6)),
     )
 

@@ -90,9 +90,9 @@ def test_overrides_are_applied(tmp_path: Path) -> None:
         "--duration",
         "0.05",
         "--dt",
-        "2e-4",
+        "5e-5",
         "--log-every",
-        "5",
+        "20",
         "--desired-speed",
         "0.25",
         "--out",
@@ -100,7 +100,7 @@ def test_overrides_are_applied(tmp_path: Path) -> None:
     )
     assert code == 0
     result = SimResult.load(out / "results.npz")
-    assert result.meta["dt"] == pytest.approx(2e-4)
+    assert result.meta["dt"] == pytest.approx(5e-5)
     assert np.diff(result.t)[0] == pytest.approx(1e-3)
     assert result.meta["config"]["controller"]["desired_speed"] == 0.25
     assert result.meta["scenario"] == "in_place"
@@ -212,7 +212,7 @@ def test_interrupt_during_run_saves_results_so_far(
     captured = capsys.readouterr()
     said = captured.out + captured.err
     assert said.count("interrupted") == 1, said  # no "interrupted: interrupted at"
-    assert "interrupted at t = 0.1" in captured.err
+    assert "interrupted: stopped by the user at t = " in captured.err
     result = SimResult.load(out / "results.npz")
     assert result.status == "interrupted"
     assert 0.0 < result.t[-1] < 2000.0

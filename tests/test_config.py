@@ -149,7 +149,9 @@ def test_control_period_gives_the_decimation(tmp_path: Path) -> None:
     assert cfg.sim.control_decimation == 3  # 3e-4 / 1e-4 = 2.9999999999999996
     cfg = load_config(write(tmp_path, "[sim]\ncontrol_period = 0.001\n"))  # dt of the base
     assert cfg.sim.control_decimation == 10
-    assert load_config(write(tmp_path, "")).sim.control_period is None
+    # The shipped scenarios run their controllers at 10 kHz; a bare SimParams every step.
+    assert load_config(write(tmp_path, "")).sim.control_period == 1e-4
+    assert SimParams().control_period is None
 
 
 @pytest.mark.parametrize("period", ["1.5e-4", "5e-5", "1.0000001e-3"])
@@ -195,7 +197,8 @@ def test_default_step_gives_no_warning(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("text", "culprit"),
     [
-        ("[sim]\ndt = 1e-3\n", "sqrt(K_t / m_foot)"),  # 1e-3 * sqrt(1e5 / 0.3) = 0.58
+        # 1e-3 * sqrt(1e5 / 0.3) = 0.58
+        ("[sim]\ndt = 1e-3\ncontrol_period = 1e-3\n", "sqrt(K_t / m_foot)"),
         ("[ground]\nnormal_stiffness = 1e8\n", "sqrt(K_n / m_foot)"),
         ("[ground]\nnormal_damping = 1e4\n", "D_n / m_foot"),  # 1e-4 * 1e4 / 0.3 = 3.3
         ("[ground]\ntangential_damping = 5e3\n", "D_t / m_foot"),
@@ -216,7 +219,7 @@ def test_check_step_size_on_a_run_config(hopper) -> None:
         warnings.simplefilter("error")
         check_step_size(cfg)
         check_step_size(cfg, hopper)
-    fast = cfg.with_changes(sim=dataclasses.replace(cfg.sim, dt=0.01))
+    fast = cfg.with_changes(sim=dataclasses.replace(cfg.sim, dt=0.01, control_period=0.01))
     with pytest.warns(StiffnessWarning, match=r"^sim.dt = 0.01 s .*unstable above 2") as record:
         check_step_size(fast, hopper)
     assert record[0].filename == __file__

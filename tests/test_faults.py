@@ -257,7 +257,7 @@ def test_too_large_a_step_warns_then_diverges(hopper: HopperModel, tmp_path: Pat
     path = tmp_path / "stiff.toml"
     path.write_text(
         'scenario = "drop"\n[ground]\nnormal_stiffness = 1e7\n'
-        "[sim]\ndt = 1e-3\nduration = 1.0\nlog_every = 1\n",
+        "[sim]\ndt = 1e-3\ncontrol_period = 1e-3\nduration = 1.0\nlog_every = 1\n",
         encoding="utf-8",
     )
     with pytest.warns(StiffnessWarning, match="K_n"):

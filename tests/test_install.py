@@ -1,4 +1,5 @@
-"""What an install brings: the core runs the main job; extras only for dev, MuJoCo, cluster, RL."""
+"""What an install brings: the core runs the main job; extras only for development (and its
+documentation site), MuJoCo, cluster work and reinforcement learning."""
 
 from __future__ import annotations
 
@@ -26,7 +27,7 @@ def test_core_dependencies_run_the_main_job_complete() -> None:
     # Figures (matplotlib), HTML replay (meshcat), progress bar (tqdm), URDF check (yourdfpy).
     assert {"matplotlib", "meshcat", "tqdm", "yourdfpy", "pin"} <= _names(project["dependencies"])
     extras = project["optional-dependencies"]
-    assert set(extras) == {"dev", "mujoco", "cluster", "rl"}
+    assert set(extras) == {"dev", "docs", "mujoco", "cluster", "rl"}
     assert "mujoco" in _names(extras["mujoco"])
     assert "dask" in _names(extras["cluster"]) and "distributed" in extras["cluster"][0]
     assert "gymnasium>=1.0" in extras["rl"]

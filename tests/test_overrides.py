@@ -131,6 +131,11 @@ def test_control_period_is_kept_in_seconds_when_dt_changes() -> None:
     assert dataclasses.replace(cfg.sim, dt=2.5e-4).control_decimation == 4
     with pytest.raises(ParameterError) as info:
         cfg.with_overrides({"sim.dt": 3e-4})
+    # The step is what changed: the error names it, and the rate it must divide.
+    assert info.value.field == "sim.dt"
+    assert "does not divide sim.control_period = 0.001 s" in str(info.value)
+    with pytest.raises(ParameterError) as info:
+        cfg.with_overrides({"sim.dt": 3e-4, "sim.control_period": 1e-3})
     assert info.value.field == "sim.control_period"
     assert "whole multiple of dt = 0.0003 s" in str(info.value)
     with pytest.raises(ParameterError) as info:
@@ -167,19 +172,20 @@ def test_controller_is_held_over_the_control_period() -> None:
 # --------------------------------------------------------------------------- step size
 def test_a_large_step_warns_wherever_it_comes_from(tmp_path: Path) -> None:
     cfg = get_scenario("paper")
+    slow = {"sim.dt": 0.01, "sim.control_period": 0.01}
     with pytest.warns(StiffnessWarning, match=r"^sim.dt = 0.01 s .*use sim.dt <=") as record:
-        cfg.with_overrides({"sim.dt": 0.01})
+        cfg.with_overrides(slow)
     assert record[0].filename == __file__  # points at the caller, not into hopperpin
     with pytest.warns(StiffnessWarning, match="K_n"):
         cfg.with_overrides({"ground.normal_stiffness": 1e8})
     path = tmp_path / "big.toml"
-    path.write_text("[sim]\ndt = 0.01\n", encoding="utf-8")
+    path.write_text("[sim]\ndt = 0.01\ncontrol_period = 0.01\n", encoding="utf-8")
     with pytest.warns(StiffnessWarning, match=f"^{path}: sim.dt = 0.01 s") as record:
         load_config(path)
     assert record[0].filename == __file__
     # Fields the check does not depend on give no warning, nor does the implicit integrator.
     no_warnings(cfg.with_overrides, {"sim.duration": 1.0})
-    no_warnings(cfg.with_overrides, {"sim.dt": 0.01, "sim.integrator": "linearly_implicit_euler"})
+    no_warnings(cfg.with_overrides, {**slow, "sim.integrator": "linearly_implicit_euler"})
 
 
 # --------------------------------------------------------------------------- files and flags agree
@@ -302,7 +308,7 @@ def test_dt_not_dividing_the_files_control_period_is_refused(
     code = cli.main(["simulate", "--config", str(path), "--dt", "3e-4", *BARE])
     err = capsys.readouterr().err
     assert code == 2
-    assert "sim.control_period = 0.001" in err and "whole multiple of dt = 0.0003" in err
+    assert "sim.dt = 0.0003" in err and "does not divide sim.control_period = 0.001" in err
     assert "--dt" in err
 
 
@@ -326,7 +332,11 @@ def test_step_check_runs_once_on_the_final_configuration(
     tmp_path: Path, capsys: pytest.CaptureFixture[str], toml: str, args: list[str], warned: bool
 ) -> None:
     path = tmp_path / "run.toml"
-    path.write_text('scenario = "drop"\n' + toml, encoding="utf-8")
+    # The controller at 500 Hz, so that the steps tried here divide its period.
+    path.write_text(
+        'scenario = "drop"\n[sim]\ncontrol_period = 2e-3\n' + toml.replace("[sim]\n", ""),
+        encoding="utf-8",
+    )
     argv = ["simulate", "--config", str(path), "--duration", "0.01", *args]
     code = cli.main([*argv, "--out", str(tmp_path / "o"), "--no-figures", "--no-animation"])
     assert code in (0, 1)

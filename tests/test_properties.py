@@ -160,7 +160,8 @@ def valid_configs(draw) -> tuple[str, dict[str, Any], dict[str, dict[str, Any]]]
     for f in chosen:
         tables.setdefault(f.table, {})[f.name] = draw(valid_value(f))
     sim = tables.get("sim", {})
-    if draw(st.booleans()):
+    # A step of its own needs a control period it divides (the scenarios' is 1e-4 s).
+    if "dt" in sim or draw(st.booleans()):
         dt = sim.get("dt", get_scenario(top.get("scenario", "paper")).sim.dt)
         sim["control_period"] = draw(st.integers(1, 50)) * float(dt)
         tables["sim"] = sim
