@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import time
 from collections.abc import Callable, Sequence
+from typing import Any
 
 import numpy as np
 
@@ -138,19 +139,19 @@ class BatchSimulator:
         *,
         derived: bool = True,
         progress: Callable[[float], None] | None = None,
-        meta: dict | None = None,
+        info: dict[str, Any] | None = None,
     ) -> list[SimResult]:
         """Simulate ``sim.duration`` seconds of every hopper; one SimResult each.
 
         Each hopper's result is what :meth:`hopperpin.sim.Simulator.run` returns for it;
-        ``meta`` adds ``batch_size`` and ``batch_index``, and ``wall_time`` is the batch's.
+        its record adds ``batch_size`` and ``batch_index``, and ``wall_time`` is the batch's.
 
         Args:
             q0s: Initial configurations, shape (N, 6).
             v0s: Initial velocities, shape (N, 6); ``None`` for rest.
             derived: Also compute the derived channels (as the single run does).
             progress: Called now and then with the fraction done (0 to 1).
-            meta: Extra JSON-able description stored with every result.
+            info: Further fields of every result's :class:`~hopperpin.results.RunRecord`.
         """
         q0, v0 = self._states("q0s", q0s), self._states("v0s", v0s)
         sim, n = self.params, self.n
@@ -159,7 +160,13 @@ class BatchSimulator:
         if self._compiled is not None:
             for i in range(n):
                 self._compiled.reset(i, q0[i], v0[i])
-            outcomes = self._compiled.run(log, num_threads=self.num_threads, progress=progress)
+            compiled = self._compiled
+            outcomes = [
+                (*o, compiled.hops(i), compiled.events_located(i))
+                for i, o in enumerate(
+                    compiled.run(log, num_threads=self.num_threads, progress=progress)
+                )
+            ]
         else:
             outcomes = []
             for i in range(n):
@@ -168,13 +175,15 @@ class BatchSimulator:
                 view = {name: arr[i : i + 1] for name, arr in log.items()}
                 recorded = ref.run(view)
                 assert ref.stop is not None
-                outcomes.append((ref.stop, recorded, ref.events))
+                outcomes.append(
+                    (ref.stop, recorded, ref.events, ref.hops.record(), ref.events_located)
+                )
                 if progress is not None:
                     progress((i + 1) / n)
         wall = time.perf_counter() - wall0
         results = []
-        for i, (stop, recorded, events) in enumerate(outcomes):
-            info = {"batch_size": n, "batch_index": i, **(meta or {})}
+        for i, (stop, recorded, events, hops, located) in enumerate(outcomes):
+            fields = {"batch_size": n, "batch_index": i, **(info or {})}
             results.append(
                 make_result(
                     self.hopper,
@@ -183,11 +192,14 @@ class BatchSimulator:
                     recorded,
                     stop,
                     events,
+                    controller=self.controllers[i],
                     sim=sim,
                     ground=self.ground_params[i],
                     engine=self.engine,
                     wall_time=wall,
-                    meta=info,
+                    hops=hops,
+                    events_located=located,
+                    info=fields,
                     derived=derived,
                     copy=True,
                 )

@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .control.kinematics import Chain
+from .control.kinematics import Chain, hip_acceleration
 from .model import HopperModel
 from .params import GroundParams
 from .zmp import center_of_pressure, point_mass_zmp
@@ -27,18 +27,7 @@ def add_derived_channels(
     s = Chain(hopper).evaluate(q.T, v.T, np.cos, np.sin)
     x, z = q[:, 0], q[:, 1]
     xd, zd = v[:, 0], v[:, 1]
-    # Hip acceleration: the ankle's, plus for the knee and hip vectors p (rotating at
-    # psidot): psiddot (p_z, -p_x) - psidot^2 (p_x, p_z).
-    _, psi1d, psi2d, _ = s.rates
-    psi1dd = a[:, 2] + a[:, 3]
-    psi2dd = psi1dd + a[:, 4]
-    (k_x, k_z), (h_x, h_z) = s.knee, s.hip_offset
-    hip_a = np.column_stack(
-        (
-            a[:, 0] + psi1dd * k_z - psi1d * psi1d * k_x + psi2dd * h_z - psi2d * psi2d * h_x,
-            a[:, 1] - psi1dd * k_x - psi1d * psi1d * k_z - psi2dd * h_x - psi2d * psi2d * h_z,
-        )
-    )
+    hip_a = np.column_stack(hip_acceleration(s, a.T))
     hip = np.column_stack((x + s.leg[0], z + s.leg[1]))
     points = np.stack([np.column_stack((x + px, z + pz)) for px, pz in s.soles], axis=1)
     # Energies, eqs. (14)-(15): each link's translation and rotation; V = M g z_com.

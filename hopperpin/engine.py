@@ -30,11 +30,12 @@ from typing import Any
 import numpy as np
 
 from .control.base import Controller, checked_torques, telemetry
-from .control.hopping import HoppingController
+from .control.hopping import MEMORY_FIELDS, HoppingController
 from .control.passive import HeldTorque, JointHold, ZeroTorque
 from .exceptions import EngineUnavailable, ParameterError
+from .hops import HOP_DTYPE, HOP_FIELDS
 from .model import HopperModel
-from .params import INTEGRATORS, GroundParams, SimParams
+from .params import INTEGRATORS, ControllerParams, FlightPlan, GroundParams, SimParams
 from .recording import (
     BLOWUP_SPEED,
     ENERGY_SLACK,
@@ -42,6 +43,7 @@ from .recording import (
     EVENT_TOLERANCE,
     STATUS_NAMES,
     Cause,
+    HopperState,
     Stop,
 )
 
@@ -191,21 +193,28 @@ class CompiledBatch:
 
     def run(
         self,
-        log: dict[str, np.ndarray],
+        log: dict[str, np.ndarray] | None = None,
         *,
         num_threads: int | None = None,
         progress: Callable[[float], None] | None = None,
+        steps: int | None = None,
+        finish: bool = True,
     ) -> list[tuple[Stop, int, list[tuple[float, int, int]]]]:
-        """Run every hopper (already reset) to its end, logging into ``log``.
+        """Run every hopper not yet stopped for ``steps`` steps (default: ``sim.n_steps``)
+        or until it stops, logging into ``log``.
 
         Args:
             log: The arrays of :func:`hopperpin.recording.allocate_log`, for len(self)
-                hoppers.
+                hoppers; None: no samples.
             num_threads: Threads; ``None``: :func:`default_num_threads`.
             progress: Called now and then with the fraction of steps done (0 to 1).
+            steps: Steps to take; ``None``: ``sim.n_steps``.
+            finish: If the steps run out, the run is ``completed``; without it, the
+                hoppers are left ``running`` (to be advanced further).
 
         Returns:
-            For each hopper: how it stopped, the samples recorded, its events.
+            For each hopper: how it stopped (``running`` if it goes on), the samples
+            recorded, its events.
         """
         n = len(self)
         threads = default_num_threads(n) if num_threads is None else num_threads
@@ -215,9 +224,10 @@ class CompiledBatch:
                 field="num_threads",
                 value=threads,
             )
-        capacity = log["t"].shape[1]
-        total = max(1, n * self.sim.n_steps)
-        handle = self._batch.start(log, capacity, threads)
+        steps = self.sim.n_steps if steps is None else int(steps)
+        capacity = 0 if log is None else log["t"].shape[1]
+        total = max(1, n * steps)
+        handle = self._batch.start(log, capacity, threads, steps, finish)
         try:
             while not handle.wait(0.05):
                 if progress is not None:
@@ -227,15 +237,108 @@ class CompiledBatch:
             handle.wait(-1.0)
         if progress is not None:
             progress(1.0)
-        out = []
-        for i in range(n):
-            o = self._batch.outcome(i)
-            stop = Stop(
-                STATUS_NAMES[o["status"]], Cause(o["cause"]), o["step"], o["t"], tuple(o["values"])
-            )
-            events = list(zip(o["event_t"], o["event_point"], o["event_kind"], strict=True))
-            out.append((stop, int(o["recorded"]), events))
+        return [self.outcome(i) for i in range(n)]
+
+    def advance(self, steps: int, num_threads: int | None = None) -> list[Stop]:
+        """Step every hopper still running ``steps`` more steps (or until it stops), with
+        the checks of a run but no samples; how each stands (``running`` if it goes on)."""
+        return [
+            stop
+            for stop, _, _ in self.run(None, num_threads=num_threads, steps=steps, finish=False)
+        ]
+
+    def outcome(self, index: int) -> tuple[Stop, int, list[tuple[float, int, int]]]:
+        """How hopper ``index`` stands, the samples it recorded, its events."""
+        o = self._batch.outcome(index)
+        status = "running" if o["status"] < 0 else STATUS_NAMES[o["status"]]
+        stop = Stop(status, Cause(o["cause"]), o["step"], o["t"], tuple(o["values"]))
+        events = list(zip(o["event_t"], o["event_point"], o["event_kind"], strict=True))
+        return stop, int(o["recorded"]), events
+
+    def events_located(self, index: int) -> int:
+        """Controller events hopper ``index`` located inside a step so far."""
+        return int(self._batch.outcome(index)["events_located"])
+
+    def hops(self, index: int) -> np.ndarray:
+        """The hop cycles of hopper ``index`` so far (:data:`hopperpin.hops.HOP_DTYPE`)."""
+        flat = np.asarray(self._batch.hops(index), dtype=float).reshape(-1, len(HOP_FIELDS))
+        out = np.zeros(len(flat), dtype=HOP_DTYPE)
+        for j, (name, _, _) in enumerate(HOP_FIELDS):
+            out[name] = flat[:, j]
         return out
+
+    def apexes(self, index: int) -> list[HopperState]:
+        """The flight apexes hopper ``index`` passed, each located inside its step."""
+        controller = self.controllers[index]
+        return [_state_from(d, controller) for d in self._batch.apexes(index)]
+
+    def set_state(self, index: int, state: HopperState) -> None:
+        """Continue hopper ``index`` from ``state`` (see
+        :meth:`hopperpin.reference.ReferenceHopper.set_state`)."""
+        self._batch.set_state(
+            index,
+            {
+                "t": float(state.t),
+                "q": list(map(float, state.q)),
+                "v": list(map(float, state.v)),
+                "a": list(map(float, state.a)),
+                "ground": list(map(float, state.ground)),
+                "memory": _memory_vector(state.controller, self.controllers[index]),
+            },
+        )
+
+    def memory(self, index: int) -> dict[str, float]:
+        """The memory of hopper ``index``'s controller now (empty for those without)."""
+        return _memory_dict(self._batch.memory(index), self.controllers[index])
+
+    def set_stop_at_apexes(self, count: int) -> None:
+        """Stop every hopper (``completed``) once it has passed ``count`` apexes; 0: never."""
+        self._batch.set_stop_at_apexes(int(count))
+
+    def set_controller_params(
+        self, index: int, params: ControllerParams, plan: FlightPlan | None = None
+    ) -> None:
+        """New parameters for hopper ``index``'s hopping controller from now on (its
+        memory kept): what a hop-by-hop policy adjusts."""
+        controller = self.controllers[index]
+        if type(controller) is not HoppingController:
+            raise ParameterError(
+                f"hopper {index} is not run by the hopping controller", field="index", value=index
+            )
+        plan = controller.plan if plan is None else plan
+        self._batch.set_controller_params(index, asdict(params), asdict(plan))
+
+
+def _memory_dict(vector: list[float], controller: Controller) -> dict[str, float]:
+    if type(controller) is HoppingController:
+        return dict(zip(MEMORY_FIELDS, map(float, vector), strict=True))
+    if type(controller) is JointHold:
+        return {f"angle{j + 1}": float(x) for j, x in enumerate(vector)}
+    return {}
+
+
+def _memory_vector(memory: dict[str, float], controller: Controller) -> list[float]:
+    if type(controller) is HoppingController:
+        missing = set(MEMORY_FIELDS) - set(memory)
+        if missing:
+            raise ParameterError(
+                f"controller memory lacks {sorted(missing)}", field="controller", value=memory
+            )
+        return [float(memory[k]) for k in MEMORY_FIELDS]
+    if type(controller) is JointHold and memory:
+        return [float(memory[f"angle{j + 1}"]) for j in range(3)]
+    return []
+
+
+def _state_from(d: dict[str, Any], controller: Controller) -> HopperState:
+    return HopperState(
+        t=float(d["t"]),
+        q=tuple(d["q"]),
+        v=tuple(d["v"]),
+        a=tuple(d["a"]),
+        ground=tuple(d["ground"]),
+        controller=_memory_dict(d["memory"], controller),
+    )
 
 
 def _callbacks(

@@ -91,21 +91,9 @@ def _legend(ax: Axes) -> None:
     ax.legend(loc="upper left", bbox_to_anchor=(1.01, 1.0), fontsize="small", borderaxespad=0.0)
 
 
-def _hopper_for(result: SimResult) -> HopperModel:
-    from .model import load_model
-
-    urdf = result.meta.get("urdf")
-    if urdf and Path(urdf).is_file():
-        return load_model(urdf)
-    return load_model()
-
-
 def _desired_speed(result: SimResult) -> float | None:
-    config = result.meta.get("config") or {}
-    if config.get("controller_kind", "hopping") != "hopping":
-        return None
-    value = (config.get("controller") or {}).get("desired_speed")
-    return float(value) if isinstance(value, (int, float)) else None
+    params = result.record.controller_params
+    return None if params is None else params.desired_speed
 
 
 # --------------------------------------------------------------------------- figures
@@ -189,10 +177,10 @@ def fig10(
             URDF recorded in the results, or the shipped one).
         load_fraction: Share of the weight below which eq. (22) is not drawn.
     """
-    hopper = hopper or _hopper_for(result)
+    hopper = hopper or result.record.load_model()
     fig, (ax,) = _figure()
     ankle_x = np.asarray(result.ankle[:, 0], dtype=float)
-    carried = point_mass_carries(result, load_fraction, hopper.gravity)
+    carried = point_mass_carries(result.hip_acceleration, load_fraction, hopper.gravity)
     ax.plot(
         result.t,
         np.where(carried, np.asarray(result.zmp_point_mass) - ankle_x, np.nan),

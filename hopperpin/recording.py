@@ -24,17 +24,19 @@ from __future__ import annotations
 
 import math
 import os
-from dataclasses import asdict, dataclass
+from dataclasses import dataclass, field
 from enum import IntEnum
 from typing import Any
 
 import numpy as np
 
+from .control.base import Controller
+from .control.hopping import HoppingController
 from .derived import add_derived_channels
 from .exceptions import ParameterError
 from .model import HopperModel
 from .params import GroundParams, SimParams
-from .results import CHANNELS, EVENT_DTYPE, SimResult
+from .results import CHANNELS, EVENT_DTYPE, RunRecord, SimResult
 
 #: A speed [m/s, rad/s] no motion of the hopper comes near (hopping stays under ~30); only
 #: a numerical instability reaches it.
@@ -82,6 +84,7 @@ class Cause(IntEnum):
     FALL = 7
     INTERRUPT = 8
     CONTROLLER_ERROR = 9
+    APEX = 10
 
 
 @dataclass(frozen=True)
@@ -181,6 +184,8 @@ def _when(stop: Stop) -> str:
 def stop_message(stop: Stop, sim: SimParams) -> str:
     """A human-readable account of how the run ended (no status word: callers add it)."""
     c, v = stop.cause, stop.values
+    if c is Cause.APEX:
+        return f"reached apex {int(v[0])} at t = {v[1]:.6f} s (step {stop.step})"
     if stop.status == "completed":
         return f"simulated {sim.duration:g} s in {stop.step} steps"
     if c is Cause.FALL:
@@ -242,11 +247,14 @@ def make_result(
     stop: Stop,
     events: list[tuple[float, int, int]],
     *,
+    controller: Controller,
     sim: SimParams,
     ground: GroundParams,
     engine: str,
     wall_time: float,
-    meta: dict[str, Any] | None = None,
+    hops: np.ndarray,
+    events_located: int = 0,
+    info: dict[str, Any] | None = None,
     derived: bool = True,
     copy: bool = False,
 ) -> SimResult:
@@ -256,7 +264,11 @@ def make_result(
         recorded: Samples it recorded.
         stop: How it ended.
         events: Its contact events (t, point, kind).
+        controller: Its controller (its class and parameters are recorded).
         engine: ``"compiled"`` or ``"reference"``, recorded in the result.
+        hops: Its hop record (:data:`hopperpin.hops.HOP_DTYPE`).
+        info: Further :class:`~hopperpin.results.RunRecord` fields (``scenario``,
+            ``config``, ``batch_index``, ``batch_size``, ``extra``).
         derived: Also compute the derived channels.
         copy: Copy its samples out of ``log`` (for a batch, so that the log can go).
     """
@@ -264,25 +276,73 @@ def make_result(
     for name, arr in log.items():
         rows = arr[index, :recorded]
         arrays[name] = rows.copy() if copy else rows
-    info: dict[str, Any] = {
-        "engine": engine,
-        "dt": sim.dt,
-        "sim": asdict(sim),
-        "ground": asdict(ground),
-        "wall_time": wall_time,
-        "steps": stop.step,
-        "urdf": str(hopper.urdf_path),
-        "total_mass": hopper.total_mass,
-        "gravity": hopper.gravity,
-        "support": hopper.contact_points_in_foot()[:, 0].tolist(),
-    }
-    info.update(meta or {})
+    heel, toe = hopper.contact_points_in_foot()[:, 0].tolist()
+    hopping = isinstance(controller, HoppingController)
+    record = RunRecord(
+        engine=engine,
+        sim=sim,
+        ground=ground,
+        controller=type(controller).__name__,
+        total_mass=hopper.total_mass,
+        gravity=hopper.gravity,
+        support=(heel, toe),
+        urdf=str(hopper.urdf_path),
+        steps=stop.step,
+        wall_time=wall_time,
+        events_located=events_located,
+        controller_params=controller.params if hopping else None,
+        flight_plan=controller.plan if hopping else None,
+        **(info or {}),
+    )
     if derived:
         add_derived_channels(hopper, arrays, ground)
     return SimResult(
         status=stop.status,
         message=stop_message(stop, sim),
         arrays=arrays,
+        record=record,
         events=events_array(*zip(*events, strict=True)) if events else events_array([], [], []),
-        meta=info,
+        hops=hops,
+    )
+
+
+@dataclass(frozen=True)
+class HopperState:
+    """Enough of a hopper's state to continue a run from it, or to start one there.
+
+    Attributes:
+        t: Time [s].
+        q, v: Configuration and velocity, 6 floats each [m, rad, m/s, rad/s].
+        a: Acceleration of the last step (the midpoint scheme extrapolates the next
+            step's mid-step velocity with it), 6 floats.
+        ground: ``(x_g heel, z_g heel, x_g toe, z_g toe)`` ground displacements [m].
+        controller: The controller's memory (for the hopping controller the fields of
+            :data:`hopperpin.control.hopping.MEMORY_FIELDS`; for a joint hold the held
+            angles ``angle1..3``; empty for the others).
+    """
+
+    t: float
+    q: tuple[float, ...]
+    v: tuple[float, ...]
+    a: tuple[float, ...] = (0.0,) * 6
+    ground: tuple[float, ...] = (0.0,) * 4
+    controller: dict[str, float] = field(default_factory=dict)
+
+
+def interpolate_state(
+    t0: float, s0: Any, t1: float, s1: Any, theta: float, controller: dict[str, float]
+) -> HopperState:
+    """The state a fraction theta of the way from step state s0 (at t0) to s1 (at t1),
+    linearly (both engines locate the apex so); the controller's memory is s1's."""
+
+    def lerp(x0: Any, x1: Any) -> tuple[float, ...]:
+        return tuple(float(a + theta * (b - a)) for a, b in zip(x0, x1, strict=True))
+
+    return HopperState(
+        t=t0 + theta * (t1 - t0),
+        q=lerp(s0.q, s1.q),
+        v=lerp(s0.v, s1.v),
+        a=tuple(map(float, s1.a)),
+        ground=lerp(s0.ground, s1.ground),
+        controller=dict(controller),
     )

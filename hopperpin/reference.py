@@ -26,7 +26,10 @@ import numpy as np
 from . import integrators
 from .contact import ContactMode, GroundContact
 from .control.base import Controller, checked_torques, telemetry
+from .control.hopping import HoppingController
 from .control.kinematics import rotate
+from .control.passive import JointHold
+from .hops import HopRecorder
 from .integrators import StepState
 from .model import HopperModel
 from .params import GroundParams, SimParams
@@ -37,7 +40,9 @@ from .recording import (
     EVENT_TOLERANCE,
     LOOP_CHANNELS,
     Cause,
+    HopperState,
     Stop,
+    interpolate_state,
     isfinite_all,
 )
 
@@ -86,6 +91,10 @@ class ReferenceHopper:
         )
         self.stop: Stop | None = None
         self.events: list[tuple[float, int, int]] = []
+        self.hops = HopRecorder(hopper)
+        self.apexes: list[HopperState] = []
+        #: Stop the run (``completed``) once this many apexes are passed; 0: never.
+        self.stop_at_apexes = 0
 
     def reset(self, q0: np.ndarray, v0: np.ndarray, t0: float = 0.0) -> None:
         """Start from (q0, v0) at t0 with the ground at rest; the controller is reset and
@@ -96,9 +105,12 @@ class ReferenceHopper:
         self.stop = None
         self.events = []
         self.events_located = 0
+        self.hops = HopRecorder(self.hopper)
+        self.apexes = []
         self.controller.reset(self.t, self.state.q, self.state.v)
         self._call_controller()
         self.state.tau = self.control[0].copy()
+        self._observe(None)
 
     def _call_controller(self, t: float | None = None, state: StepState | None = None) -> None:
         """Call the controller at t (default: now) with a state (default: the current one)
@@ -258,20 +270,76 @@ class ReferenceHopper:
             return True
         return False
 
+    def _observe(self, previous: tuple[float, StepState] | None) -> bool:
+        """After a step (or at the start, with no previous state): the hop recorder, and
+        the apex it may report; True if the run must stop there (``stop_at_apexes``)."""
+        s = self.state
+        phase = self.control[1]
+        theta = self.hops.observe(self.t, s.q, s.v, s.a, s.tau, s.forces, phase)
+        if theta is None or previous is None:
+            return False
+        t0, s0 = previous
+        self.apexes.append(interpolate_state(t0, s0, self.t, s, theta, self._memory()))
+        if self.stop_at_apexes and len(self.apexes) >= self.stop_at_apexes:
+            apex = self.apexes[-1]
+            self._set_stop("completed", Cause.APEX, [float(len(self.apexes)), apex.t])
+            return True
+        return False
+
+    def _memory(self) -> dict[str, float]:
+        c = self.controller
+        if isinstance(c, HoppingController):
+            return c.memory()
+        if isinstance(c, JointHold):
+            return {f"angle{j + 1}": float(c.angles[j]) for j in range(3)}
+        return {}
+
+    def set_state(self, state: HopperState) -> None:
+        """Continue from ``state`` (an apex, or a state read earlier): the robot, the ground
+        and the controller's memory as given, the step count, events and hop record
+        afresh. The controller is not reset but called once there, as at :meth:`reset`."""
+        self.state = StepState(
+            q=np.array(state.q, dtype=float),
+            v=np.array(state.v, dtype=float),
+            a=np.array(state.a, dtype=float),
+            ground=list(map(float, state.ground)),
+        )
+        self.t0 = self.t = float(state.t)
+        self.step_index = 0
+        self.stop = None
+        self.events = []
+        self.events_located = 0
+        self.hops = HopRecorder(self.hopper)
+        self.apexes = []
+        c = self.controller
+        if isinstance(c, HoppingController):
+            c.set_memory(state.controller)
+        elif isinstance(c, JointHold) and state.controller:
+            c.angles = np.array([state.controller[f"angle{j + 1}"] for j in range(3)])
+        self._call_controller()
+        self.state.tau = self.control[0].copy()
+        self._observe(None)
+
     def run(
-        self, log: dict[str, np.ndarray], progress: Callable[[float], None] | None = None
+        self,
+        log: dict[str, np.ndarray] | None = None,
+        progress: Callable[[float], None] | None = None,
+        steps: int | None = None,
+        finish: bool = True,
     ) -> int:
-        """Run from the current state to the end, logging into row 0 of ``log`` (the
-        arrays of :func:`hopperpin.recording.allocate_log`). Returns the samples recorded.
-        """
-        sim = self.sim
-        n_steps = sim.n_steps
+        """Run from the current state for ``steps`` steps (default: ``sim.n_steps``) or
+        until it stops, logging into row 0 of ``log`` (the arrays of
+        :func:`hopperpin.recording.allocate_log`; None: no samples). Returns the samples
+        recorded. If the steps run out, the stop is ``completed`` with ``finish``; without,
+        the hopper goes on running (``stop`` stays None)."""
+        n_steps = self.sim.n_steps if steps is None else steps
+        log_every = self.sim.log_every
         recorded = 0
         last = -1
 
         def record() -> None:
             nonlocal recorded, last
-            if last == self.step_index:
+            if log is None or last == self.step_index:
                 return
             s = self.state
             _, phase, spring_force, spring_stiffness, _ = self.control
@@ -301,6 +369,7 @@ class ReferenceHopper:
         progress_every = max(1, n_steps // 100)
         try:
             for n in range(n_steps):
+                before = (self.t, self.state)
                 if not self.step():
                     break
                 modes = self.state.modes
@@ -309,15 +378,15 @@ class ReferenceHopper:
                     if now != (prev[i] != ContactMode.FREE):
                         self.events.append((self.t, i, 0 if now else 1))
                     prev[i] = modes[i]
-                if self.check_after_step():
+                if self.check_after_step() or self._observe(before):
                     break
-                if self.step_index % sim.log_every == 0:
+                if self.step_index % log_every == 0:
                     record()
                 if progress is not None and n % progress_every == 0:
                     progress(n / n_steps)
         except KeyboardInterrupt:
             self._set_stop("interrupted", Cause.INTERRUPT, [])
-        if self.stop is None:
+        if self.stop is None and finish:
             self.stop = Stop("completed", Cause.NONE, self.step_index, self.t)
         record()
         if progress is not None:

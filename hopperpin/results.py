@@ -26,17 +26,20 @@ from __future__ import annotations
 
 import json
 import os
-from dataclasses import dataclass, field
+from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 
-from .exceptions import ResultsFormatError
+from .exceptions import ParameterError, ResultsFormatError
 from .files import atomic_write, json_default
+from .hops import HOP_DTYPE
+from .model import HopperModel, load_model
+from .params import ControllerParams, FlightPlan, GroundParams, SimParams
 
 #: Version of the ``.npz`` layout; bumped whenever a channel changes meaning.
-FORMAT_VERSION = 1
+FORMAT_VERSION = 2
 
 #: Run outcomes.
 STATUSES = ("completed", "fell", "diverged", "interrupted")
@@ -128,10 +131,6 @@ CHANNELS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
     ),
 }
 
-#: Event kinds recorded in ``events``.
-EVENT_KINDS = ("touchdown", "liftoff")
-
-
 #: The first bytes of a zip archive (an ``.npz``; the second one is an empty archive).
 _ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
 #: The first bytes of a single ``.npy`` array.
@@ -191,7 +190,7 @@ def _read_npz(src: Path) -> dict[str, np.ndarray]:
 
 
 #: Keys of the ``.npz`` that are not channels.
-_HEADER_KEYS = ("format_version", "status", "message", "meta", "events")
+_HEADER_KEYS = ("format_version", "status", "message", "record", "events", "hops")
 
 
 def _scalar(src: Path, contents: dict[str, np.ndarray], key: str, kind: str) -> Any:
@@ -207,34 +206,137 @@ def _scalar(src: Path, contents: dict[str, np.ndarray], key: str, kind: str) -> 
     return arr.item()
 
 
+@dataclass(frozen=True)
+class RunRecord:
+    """How a run was made: what every reader of a result needs, typed.
+
+    Attributes:
+        engine: ``"compiled"`` or ``"reference"``.
+        sim: The simulation settings.
+        ground: The ground law's parameters.
+        controller: The controller's class name.
+        controller_params: The hopping controller's parameters (None for the others).
+        flight_plan: Its flight plan (None for the others).
+        total_mass: The robot's mass [kg].
+        gravity: g [m/s^2].
+        support: Heel and toe x in the foot frame, from the ankle [m].
+        urdf: The robot description the run used.
+        steps: Physics steps taken.
+        wall_time: Wall-clock time of the run [s] (a batch's: the whole batch's).
+        events_located: Controller events located inside a step.
+        scenario: The scenario's name, if the run came from one.
+        config: The run's configuration (``RunConfig.to_dict()``), if it came from one.
+        batch_index, batch_size: The hopper's place in its batch.
+        extra: Anything else the caller stored (JSON-able).
+    """
+
+    engine: str
+    sim: SimParams
+    ground: GroundParams
+    controller: str
+    total_mass: float
+    gravity: float
+    support: tuple[float, float]
+    urdf: str
+    steps: int = 0
+    wall_time: float = 0.0
+    events_located: int = 0
+    controller_params: ControllerParams | None = None
+    flight_plan: FlightPlan | None = None
+    scenario: str | None = None
+    config: dict[str, Any] | None = None
+    batch_index: int = 0
+    batch_size: int = 1
+    extra: dict[str, Any] = field(default_factory=dict)
+
+    @property
+    def dt(self) -> float:
+        """The physics step [s]."""
+        return self.sim.dt
+
+    def load_model(self) -> HopperModel:
+        """The robot model the run used, if its URDF is still there, else the shipped one."""
+        if self.urdf and Path(self.urdf).is_file():
+            return load_model(self.urdf)
+        return load_model()
+
+    def to_json(self) -> str:
+        """The record as JSON (what :meth:`SimResult.save` stores)."""
+        return json.dumps(asdict(self), sort_keys=True, default=json_default)
+
+    @classmethod
+    def from_json(cls, text: str, source: str = "") -> RunRecord:
+        """The record :meth:`to_json` wrote.
+
+        Raises:
+            ResultsFormatError: Not valid JSON, a field missing or of a bad value.
+        """
+        where = f"{source}: " if source else ""
+        try:
+            d = json.loads(text)
+        except ValueError as exc:
+            raise ResultsFormatError(f"{where}the run record is not valid JSON ({exc})") from exc
+        if not isinstance(d, dict):
+            raise ResultsFormatError(f"{where}the run record is not a JSON object")
+        try:
+            known = {f.name for f in fields(cls)}
+            unknown = set(d) - known
+            if unknown:
+                raise TypeError(f"unknown fields {sorted(unknown)}")
+            d["sim"] = SimParams(**d["sim"])
+            d["ground"] = GroundParams(**d["ground"])
+            for key, kind in (("controller_params", ControllerParams), ("flight_plan", FlightPlan)):
+                if d.get(key) is not None:
+                    d[key] = kind(**d[key])
+            d["support"] = tuple(float(x) for x in d["support"])
+            return cls(**d)
+        except (KeyError, TypeError, ParameterError) as exc:
+            raise ResultsFormatError(f"{where}the run record is incomplete or bad ({exc})") from exc
+
+
+def _channel(name: str) -> property:
+    shape, _, unit, description = CHANNELS[name]
+    axes = f", shape (N, {', '.join(map(str, shape))})" if shape else ", shape (N,)"
+    doc = f"{description} [{unit}]{axes}." if unit else f"{description}{axes}."
+    return property(lambda self: self.arrays[name], doc=doc)
+
+
 @dataclass
 class SimResult:
     """What a run produced.
+
+    Every channel of ``CHANNELS`` is an attribute too (``result.q``, ``result.hip``, ...),
+    with its unit and shape in its docstring.
 
     Attributes:
         status: One of ``STATUSES``.
         message: A human-readable account of how the run ended.
         arrays: Every channel of ``CHANNELS``, first axis = sample.
-        events: Phase events, a structured array with fields ``t`` [s],
-            ``point`` (0 heel, 1 toe) and ``kind`` (0 touchdown, 1 liftoff).
-        meta: JSON-able description of the run (parameters, dt, scenario).
+        events: Contact events, a structured array with fields ``t`` [s],
+            ``point`` (0 heel, 1 toe) and ``kind`` (0 touchdown, 1 lift-off).
+        hops: Every complete hop cycle, recorded from every physics step whatever the
+            logging (:data:`hopperpin.hops.HOP_DTYPE`; see :mod:`hopperpin.hops`).
+        record: How the run was made (:class:`RunRecord`).
     """
 
     status: str
     message: str
     arrays: dict[str, np.ndarray]
+    record: RunRecord
     events: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=EVENT_DTYPE))
-    meta: dict[str, Any] = field(default_factory=dict)
+    hops: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=HOP_DTYPE))
 
     def __post_init__(self) -> None:
         if self.status not in STATUSES:
             raise ResultsFormatError(f"unknown status {self.status!r}; expected one of {STATUSES}")
 
-    def __getattr__(self, name: str) -> np.ndarray:
-        arrays = self.__dict__.get("arrays")
-        if arrays is not None and name in arrays:
-            return arrays[name]
-        raise AttributeError(f"{type(self).__name__!s} has no attribute or channel {name!r}")
+    def __repr__(self) -> str:
+        t = self.arrays.get("t")
+        span = f", t = {t[0]:g} to {t[-1]:g} s" if t is not None and len(t) else ""
+        return (
+            f"SimResult(status={self.status!r}, samples={len(self)}{span}, "
+            f"hops={len(self.hops)}, engine={self.record.engine!r})"
+        )
 
     @property
     def success(self) -> bool:
@@ -253,10 +355,11 @@ class SimResult:
             raise ResultsFormatError(f"arrays may not be named {clash}: those are header keys")
         payload: dict[str, np.ndarray] = {k: np.asarray(v) for k, v in self.arrays.items()}
         payload["events"] = np.asarray(self.events, dtype=EVENT_DTYPE)
+        payload["hops"] = np.asarray(self.hops, dtype=HOP_DTYPE)
         payload["format_version"] = np.array(FORMAT_VERSION, dtype=np.int64)
         payload["status"] = np.array(self.status)
         payload["message"] = np.array(self.message)
-        payload["meta"] = np.array(json.dumps(self.meta, sort_keys=True, default=json_default))
+        payload["record"] = np.array(self.record.to_json())
         with atomic_write(target) as handle:
             np.savez_compressed(handle, **payload)
         return target
@@ -287,12 +390,15 @@ class SimResult:
             )
         status = _scalar(src, contents, "status", "U")
         message = _scalar(src, contents, "message", "U")
-        try:
-            meta = json.loads(_scalar(src, contents, "meta", "U"))
-        except ValueError as exc:
-            raise ResultsFormatError(f"{src}: the meta entry is not valid JSON ({exc})") from exc
-        if not isinstance(meta, dict):
-            raise ResultsFormatError(f"{src}: the meta entry is not a JSON object")
+        record = RunRecord.from_json(_scalar(src, contents, "record", "U"), str(src))
+        if "hops" not in contents:
+            raise ResultsFormatError(f"{src}: the hops entry is missing")
+        hops = contents["hops"]
+        if hops.dtype != HOP_DTYPE or hops.ndim != 1:
+            raise ResultsFormatError(
+                f"{src}: hops have shape {hops.shape} and dtype {hops.dtype}, "
+                f"expected (n,) and the dtype of hopperpin.hops.HOP_DTYPE"
+            )
         if "events" not in contents:
             raise ResultsFormatError(f"{src}: the events entry is missing")
         events = contents["events"]
@@ -321,23 +427,9 @@ class SimResult:
             raise ResultsFormatError(
                 f"{src}: unknown status {status!r}; expected one of {STATUSES}"
             )
-        return cls(status=status, message=message, arrays=arrays, events=events, meta=meta)
-
-    def plot(self) -> dict[str, Any]:
-        """The paper's Figs. 6-11 of this run, as matplotlib Figures keyed by name.
-
-        Delegates to :func:`hopperpin.plots.paper_figures` (matplotlib is imported
-        only here).
-        """
-        from .plots import paper_figures
-
-        return paper_figures(self)
-
-    def metrics(self) -> Any:
-        """Per-hop metrics of this run (:func:`hopperpin.metrics.hop_metrics`)."""
-        from .metrics import hop_metrics
-
-        return hop_metrics(self)
+        return cls(
+            status=status, message=message, arrays=arrays, record=record, events=events, hops=hops
+        )
 
     def columns(self) -> dict[str, np.ndarray]:
         """Every channel flattened to named 1-D columns (for CSV and data frames)."""
@@ -371,6 +463,10 @@ class SimResult:
                 block = data[start : start + _CSV_BLOCK].tolist()
                 handle.write("".join([row % tuple(values) for values in block]))
         return Path(path)
+
+
+for _name in CHANNELS:
+    setattr(SimResult, _name, _channel(_name))
 
 
 #: Rows formatted at a time by :meth:`SimResult.to_csv`.

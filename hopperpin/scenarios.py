@@ -170,7 +170,7 @@ class RunConfig:
         return ZeroTorque()
 
     def to_dict(self) -> dict[str, Any]:
-        """JSON-able description (stored in the results' meta)."""
+        """JSON-able description (stored in the results' record)."""
         return asdict(self)
 
     def run(
@@ -186,7 +186,7 @@ class RunConfig:
             ground=self.ground,
             sim=self.sim,
             progress=progress,
-            meta={"scenario": self.name, "config": self.to_dict()},
+            info={"scenario": self.name, "config": self.to_dict()},
         )
 
     def with_changes(self, **changes: Any) -> RunConfig:

@@ -4,7 +4,7 @@
 :class:`~hopperpin.results.SimResult`. It runs on the compiled engine
 (:mod:`hopperpin.engine`, ``engine="compiled"``) or on the readable reference
 (:mod:`hopperpin.reference`, ``engine="reference"``); the two are the same law, equal bit
-for bit (the tests run both), and the result's ``meta["engine"]`` says which ran. The step
+for bit (the tests run both), and the result's ``record.engine`` says which ran. The step
 itself is documented in :mod:`hopperpin.integrators`, the rules of what a run records and
 when it stops in :mod:`hopperpin.recording`.
 
@@ -171,7 +171,7 @@ class Simulator:
         v0: np.ndarray | None = None,
         *,
         progress: Callable[[float], None] | None = None,
-        meta: dict | None = None,
+        info: dict[str, Any] | None = None,
     ) -> SimResult:
         """Simulate ``sim.duration`` seconds from (q0, v0) and return the results.
 
@@ -182,7 +182,8 @@ class Simulator:
 
         Args:
             progress: Called now and then with the fraction done (0 to 1).
-            meta: Extra JSON-able description stored with the results.
+            info: Further fields of the results' :class:`~hopperpin.results.RunRecord`
+                (``scenario``, ``config``, ``extra``).
         """
         sim = self.params
         log = allocate_log(sim)
@@ -193,9 +194,12 @@ class Simulator:
             recorded = ref.run(log, progress)
             assert ref.stop is not None
             stop, events = ref.stop, ref.events
+            hops, located = ref.hops.record(), ref.events_located
         else:
-            assert self._compiled is not None
-            ((stop, recorded, events),) = self._compiled.run(log, num_threads=1, progress=progress)
+            compiled = self._compiled
+            assert compiled is not None
+            ((stop, recorded, events),) = compiled.run(log, num_threads=1, progress=progress)
+            hops, located = compiled.hops(0), compiled.events_located(0)
         wall = time.perf_counter() - wall0
         self._state = None
         return make_result(
@@ -205,11 +209,14 @@ class Simulator:
             recorded,
             stop,
             events,
+            controller=self.controller,
             sim=sim,
             ground=self.ground_params,
             engine=self.engine,
             wall_time=wall,
-            meta=meta,
+            hops=hops,
+            events_located=located,
+            info=info,
         )
 
 
@@ -223,9 +230,9 @@ def simulate(
     sim: SimParams | None = None,
     engine: str = "compiled",
     progress: Callable[[float], None] | None = None,
-    meta: dict | None = None,
+    info: dict[str, Any] | None = None,
 ) -> SimResult:
     """Run one simulation; see :class:`Simulator`."""
     return Simulator(hopper, controller, ground, sim, engine=engine).run(
-        q0, v0, progress=progress, meta=meta
+        q0, v0, progress=progress, info=info
     )

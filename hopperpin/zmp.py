@@ -19,16 +19,16 @@ where the foot bears no load:
 
 from __future__ import annotations
 
-from typing import TYPE_CHECKING
+import math
 
 import numpy as np
 
-if TYPE_CHECKING:  # pragma: no cover
-    from .results import SimResult
+#: Below this total load on the sole [N] the foot is unloaded: no centre of pressure.
+MIN_NORMAL_FORCE = 1e-9
 
 
 def center_of_pressure(
-    points: np.ndarray, forces: np.ndarray, min_normal_force: float = 1e-9
+    points: np.ndarray, forces: np.ndarray, min_normal_force: float = MIN_NORMAL_FORCE
 ) -> np.ndarray:
     """Centre of pressure of the foot-point forces on the sole.
 
@@ -86,9 +86,51 @@ def point_mass_zmp(
 
 
 def point_mass_carries(
-    result: SimResult, load_fraction: float = 0.1, gravity: float = 9.81
+    hip_acceleration: np.ndarray, load_fraction: float = 0.1, gravity: float = 9.81
 ) -> np.ndarray:
     """Samples where the point mass of eq. (22) carries at least ``load_fraction`` of its
     weight: zddot_c + g >= load_fraction g. Eq. (22) divides by zddot_c + g, so it is
-    ill-conditioned (0/0 in free fall) below that. Shape (N,) of bool."""
-    return np.asarray(result.hip_acceleration[:, 1]) + gravity >= load_fraction * gravity
+    ill-conditioned (0/0 in free fall) below that.
+
+    Args:
+        hip_acceleration: (xddot, zddot) of the point mass, shape (N, 2) [m/s^2].
+
+    Returns:
+        Shape (N,) of bool.
+    """
+    return np.asarray(hip_acceleration)[:, 1] + gravity >= load_fraction * gravity
+
+
+def center_of_pressure_at(
+    heel: tuple[float, float], toe: tuple[float, float], forces: list[float]
+) -> float:
+    """:func:`center_of_pressure` at one instant, in plain floats (as the compiled engine).
+
+    Args:
+        heel, toe: World (x, z) of H1 and H2 [m].
+        forces: ``[f_x heel, f_z heel, f_x toe, f_z toe]`` on the foot [N].
+
+    Returns:
+        World x of the centre of pressure [m], NaN if the sole is unloaded.
+    """
+    sx, sz = toe[0] - heel[0], toe[1] - heel[1]
+    length = math.sqrt(sx * sx + sz * sz)
+    ex, ez = sx / length, sz / length
+    w1 = forces[0] * -ez + forces[1] * ex
+    w2 = forces[2] * -ez + forces[3] * ex
+    total = w1 + w2
+    if not total > MIN_NORMAL_FORCE:
+        return math.nan
+    share = w2 / total
+    if share <= 0.5:
+        return heel[0] + share * (toe[0] - heel[0])
+    return toe[0] - (1.0 - share) * (toe[0] - heel[0])
+
+
+def point_mass_zmp_at(x_c: float, z_c: float, xdd_c: float, zdd_c: float, gravity: float) -> float:
+    """Eq. (22) at one instant, in plain floats: ``x_c - xdd_c z_c / (zdd_c + g)``
+    (NaN, not an error, where zdd_c + g = 0)."""
+    denominator = zdd_c + gravity
+    if denominator == 0.0:
+        return math.nan
+    return x_c - xdd_c * z_c / denominator

@@ -173,10 +173,10 @@ class RunHandle {
     interrupt_.store(true);
     if (thread_.joinable()) thread_.join();
   }
-  void start(std::vector<LogView> logs, int threads) {
+  void start(std::vector<LogView> logs, long steps, bool finish, int threads) {
     logs_ = std::move(logs);
-    thread_ = std::thread([this, threads]() {
-      run_batch(*hoppers_, logs_, threads, interrupt_, steps_done_);
+    thread_ = std::thread([this, steps, finish, threads]() {
+      run_batch(*hoppers_, logs_, steps, finish, threads, interrupt_, steps_done_);
       std::lock_guard<std::mutex> lock(mutex_);
       finished_ = true;
       cv_.notify_all();
@@ -272,7 +272,15 @@ class Batch {
     };
     c.compute = [keep_compute](double t, const double* q, const double* v, ControlOutput& out) {
       nb::gil_scoped_acquire gil;
-      nb::tuple r = nb::cast<nb::tuple>((*keep_compute)(t, vec6(q), vec6(v)));
+      nb::tuple r;
+      try {
+        r = nb::cast<nb::tuple>((*keep_compute)(t, vec6(q), vec6(v)));
+      } catch (nb::python_error& e) {
+        // Ctrl-C while the Python controller ran: the run stops as interrupted, as the
+        // reference engine's does; any other exception reaches the caller.
+        if (e.matches(PyExc_KeyboardInterrupt)) throw ControllerInterrupt();
+        throw;
+      }
       const auto tau = nb::cast<std::vector<double>>(r[0]);
       for (int i = 0; i < 3; ++i) out.tau[i] = tau.at(i);
       out.phase = nb::cast<int>(r[1]);
@@ -299,8 +307,20 @@ class Batch {
     at(i).reset(q, v, t0, data_);
   }
 
-  // Starts every hopper's run on worker threads; the handle is waited for.
-  RunHandle* start(const nb::dict& arrays, long capacity, int threads) {
+  // Starts every hopper's run of `steps` steps on worker threads (logging into
+  // `arrays` unless None); the handle is waited for.
+  RunHandle* start(nb::object log, long capacity, int threads, long steps, bool finish) {
+    const std::size_t n = hoppers_.size();
+    std::vector<LogView> logs;
+    if (!log.is_none()) {
+      logs = views(nb::cast<nb::dict>(log), capacity);
+    }
+    auto* handle = new RunHandle(&hoppers_);
+    handle->start(std::move(logs), steps, finish, threads);
+    return handle;
+  }
+
+  std::vector<LogView> views(const nb::dict& arrays, long capacity) {
     const std::size_t n = hoppers_.size();
     std::vector<LogView> logs(n);
     double* t = column<double>(arrays, "t", n, capacity, 1);
@@ -323,9 +343,38 @@ class Batch {
                         tau + 3 * o, cf + 4 * o, ci + 4 * o, gr + 4 * o, cm + 2 * o,
                         ph + o,      sf + 2 * o, ss + o,     aw + o,     cw + o};
     }
-    auto* handle = new RunHandle(&hoppers_);
-    handle->start(std::move(logs), threads);
-    return handle;
+    return logs;
+  }
+
+  std::vector<double> hops(std::size_t i) { return at(i).hops.records; }
+
+  nb::list apexes(std::size_t i) {
+    nb::list out;
+    for (const SavedState& a : at(i).apexes) out.append(saved_to_dict(a));
+    return out;
+  }
+
+  void set_state(std::size_t i, const nb::dict& d) {
+    SavedState saved;
+    saved.t = nb::cast<double>(d["t"]);
+    copy_n(d["q"], saved.q, 6, "q");
+    copy_n(d["v"], saved.v, 6, "v");
+    copy_n(d["a"], saved.a, 6, "a");
+    copy_n(d["ground"], saved.ground, 4, "ground");
+    saved.memory = nb::cast<std::vector<double>>(d["memory"]);
+    at(i).set_state(saved, data_);
+  }
+
+  std::vector<double> memory(std::size_t i) const { return at(i).memory(); }
+
+  void set_stop_at_apexes(long k) {
+    for (Hopper& h : hoppers_) h.stop_at_apexes = k;
+  }
+
+  void set_controller_params(std::size_t i, const nb::dict& params, const nb::dict& plan) {
+    auto* c = std::get_if<HoppingController>(&at(i).controller);
+    if (c == nullptr) throw nb::type_error("that hopper's controller is not the hopping controller");
+    c->set_params(controller_from(params), plan_from(plan));
   }
 
   bool step(std::size_t i) { return at(i).step(data_); }
@@ -350,6 +399,7 @@ class Batch {
     d["t"] = h.stop.t;
     d["values"] = std::vector<double>(std::begin(h.stop.values), std::end(h.stop.values));
     d["recorded"] = h.recorded;
+    d["events_located"] = h.events_located;
     std::vector<double> et;
     std::vector<int> ep, ek;
     for (const Event& e : h.events) {
@@ -386,6 +436,23 @@ class Batch {
   }
 
  private:
+  static nb::dict saved_to_dict(const SavedState& a) {
+    nb::dict d;
+    d["t"] = a.t;
+    d["q"] = std::vector<double>(a.q, a.q + 6);
+    d["v"] = std::vector<double>(a.v, a.v + 6);
+    d["a"] = std::vector<double>(a.a, a.a + 6);
+    d["ground"] = std::vector<double>(a.ground, a.ground + 4);
+    d["memory"] = a.memory;
+    return d;
+  }
+  static void copy_n(nb::handle src, double* out, int n, const char* name) {
+    const auto x = nb::cast<std::vector<double>>(src);
+    if (static_cast<int>(x.size()) != n) {
+      throw nb::value_error((std::string(name) + " has the wrong length").c_str());
+    }
+    std::copy(x.begin(), x.end(), out);
+  }
   static nb::object vec6(const double* x) {
     nb::list l;
     for (int i = 0; i < 6; ++i) l.append(x[i]);
@@ -425,7 +492,15 @@ NB_MODULE(_engine, m) {
            nb::arg("compute"), nb::arg("event_value").none())
       .def("__len__", &Batch::size)
       .def("reset", &Batch::reset)
-      .def("start", &Batch::start, nb::keep_alive<0, 1>(), nb::rv_policy::take_ownership)
+      .def("start", &Batch::start, nb::arg("log").none(), nb::arg("capacity"), nb::arg("threads"),
+           nb::arg("steps"), nb::arg("finish"), nb::keep_alive<0, 1>(),
+           nb::rv_policy::take_ownership)
+      .def("hops", &Batch::hops)
+      .def("apexes", &Batch::apexes)
+      .def("set_state", &Batch::set_state)
+      .def("memory", &Batch::memory)
+      .def("set_stop_at_apexes", &Batch::set_stop_at_apexes)
+      .def("set_controller_params", &Batch::set_controller_params)
       .def("step", &Batch::step, nb::call_guard<nb::gil_scoped_release>())
       .def("set_torque", &Batch::set_torque)
       .def("outcome", &Batch::outcome)

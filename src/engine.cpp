@@ -48,8 +48,80 @@ void Hopper::reset(const double q0[6], const double v0[6], double start, pinocch
              },
              controller);
   events_located = 0;
+  hops = HopRecorder(robot, kLoadFraction);
+  apexes.clear();
   call_controller(data, t, state);
   std::copy(control.tau, control.tau + 3, state.tau);
+  observe(nullptr, nullptr);
+}
+
+std::vector<double> Hopper::memory() const {
+  return std::visit(Overloaded{
+                        [](const HoppingController& c) { return memory_vector(c.memory); },
+                        [](const JointHold& c) {
+                          return std::vector<double>(c.angles, c.angles + 3);
+                        },
+                        [](const auto&) { return std::vector<double>(); },
+                    },
+                    controller);
+}
+
+void Hopper::restore_memory(const std::vector<double>& m) {
+  std::visit(Overloaded{
+                 [&](HoppingController& c) { set_memory_vector(c.memory, m); },
+                 [&](JointHold& c) {
+                   if (m.size() == 3) std::copy(m.begin(), m.end(), c.angles);
+                 },
+                 [](auto&) {},
+             },
+             controller);
+}
+
+void Hopper::set_state(const SavedState& saved, pinocchio::Data& data) {
+  state = StepState{};
+  std::copy(saved.q, saved.q + 6, state.q);
+  std::copy(saved.v, saved.v + 6, state.v);
+  std::copy(saved.a, saved.a + 6, state.a);
+  std::copy(saved.ground, saved.ground + 4, state.ground);
+  t0 = saved.t;
+  t = saved.t;
+  step_index = 0;
+  stop = StopInfo{};
+  recorded = 0;
+  last_recorded_step_ = -1;
+  events.clear();
+  error = nullptr;
+  events_located = 0;
+  hops = HopRecorder(robot, kLoadFraction);
+  apexes.clear();
+  restore_memory(saved.memory);
+  call_controller(data, t, state);
+  std::copy(control.tau, control.tau + 3, state.tau);
+  observe(nullptr, nullptr);
+}
+
+bool Hopper::observe(const double* prev_t, const StepState* prev) {
+  const double theta = hops.observe(t, state.q, state.v, state.a, state.tau, state.forces,
+                                    control.phase);
+  if (std::isnan(theta) || prev == nullptr) return false;
+  SavedState apex;
+  const double t_prev = *prev_t;
+  apex.t = t_prev + theta * (t - t_prev);
+  for (int i = 0; i < 6; ++i) {
+    apex.q[i] = prev->q[i] + theta * (state.q[i] - prev->q[i]);
+    apex.v[i] = prev->v[i] + theta * (state.v[i] - prev->v[i]);
+    apex.a[i] = state.a[i];
+  }
+  for (int i = 0; i < 4; ++i) {
+    apex.ground[i] = prev->ground[i] + theta * (state.ground[i] - prev->ground[i]);
+  }
+  apex.memory = memory();
+  apexes.push_back(apex);
+  if (stop_at_apexes > 0 && static_cast<long>(apexes.size()) >= stop_at_apexes) {
+    set_stop(kCompleted, kApex, {static_cast<double>(apexes.size()), apex.t});
+    return true;
+  }
+  return false;
 }
 
 void Hopper::call_controller(pinocchio::Data& data, double at, const StepState& st) {
@@ -207,7 +279,9 @@ bool Hopper::check_after_step() {
   return false;
 }
 
-void Hopper::record(const LogView& log) {
+void Hopper::record(const LogView* view) {
+  if (view == nullptr) return;
+  const LogView& log = *view;
   if (last_recorded_step_ == step_index || recorded >= log.capacity) return;
   const long k = recorded;
   const StepState& st = state;
@@ -231,18 +305,20 @@ void Hopper::record(const LogView& log) {
   last_recorded_step_ = step_index;
 }
 
-void Hopper::run(pinocchio::Data& data, const LogView& log, const std::atomic<bool>& interrupt,
-                 std::atomic<long>& steps_done) {
+void Hopper::run(pinocchio::Data& data, const LogView* log, long steps, bool finish,
+                 const std::atomic<bool>& interrupt, std::atomic<long>& steps_done) {
   const Settings& s = settings;
   record(log);
   int prev[2] = {state.modes[0], state.modes[1]};
   long pending = 0;
   try {
-    for (long n = 0; n < s.n_steps; ++n) {
+    for (long n = 0; n < steps; ++n) {
       if (interrupt.load(std::memory_order_relaxed)) {
         set_stop(kInterrupted, kInterrupt, {});
         break;
       }
+      const double before_t = t;
+      const StepState before = state;
       if (!step(data)) break;
       for (int i = 0; i < 2; ++i) {
         const bool now = state.modes[i] != kFree;
@@ -252,18 +328,21 @@ void Hopper::run(pinocchio::Data& data, const LogView& log, const std::atomic<bo
         prev[i] = state.modes[i];
       }
       if (check_after_step()) break;
+      if (observe(&before_t, &before)) break;
       if (step_index % s.log_every == 0) record(log);
       if (++pending == 1024) {
         steps_done.fetch_add(pending, std::memory_order_relaxed);
         pending = 0;
       }
     }
+  } catch (const ControllerInterrupt&) {
+    set_stop(kInterrupted, kInterrupt, {});
   } catch (...) {
     error = std::current_exception();
     set_stop(kInterrupted, kControllerError, {});
   }
   steps_done.fetch_add(pending, std::memory_order_relaxed);
-  if (stop.status == kRunning) {
+  if (stop.status == kRunning && finish) {
     stop.status = kCompleted;
     stop.step = step_index;
     stop.t = t;
@@ -272,15 +351,18 @@ void Hopper::run(pinocchio::Data& data, const LogView& log, const std::atomic<bo
   record(log);
 }
 
-void run_batch(std::vector<Hopper>& hoppers, const std::vector<LogView>& logs, int threads,
-               const std::atomic<bool>& interrupt, std::atomic<long>& steps_done) {
+void run_batch(std::vector<Hopper>& hoppers, const std::vector<LogView>& logs, long steps,
+               bool finish, int threads, const std::atomic<bool>& interrupt,
+               std::atomic<long>& steps_done) {
   std::atomic<std::size_t> next{0};
   auto worker = [&]() {
     pinocchio::Data data(hoppers.empty() ? pinocchio::Model() : hoppers[0].robot->model);
     for (;;) {
       const std::size_t i = next.fetch_add(1);
       if (i >= hoppers.size()) break;
-      hoppers[i].run(data, logs[i], interrupt, steps_done);
+      if (hoppers[i].stop.status != kRunning) continue;  // stopped earlier: nothing to run
+      hoppers[i].run(data, logs.empty() ? nullptr : &logs[i], steps, finish, interrupt,
+                     steps_done);
     }
   };
   const int extra = std::max(0, std::min<int>(threads, static_cast<int>(hoppers.size())) - 1);

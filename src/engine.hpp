@@ -18,11 +18,16 @@
 
 #include "contact.hpp"
 #include "hopping.hpp"
+#include "hops.hpp"
 #include "integrators.hpp"
 #include "passive.hpp"
 #include "robot.hpp"
 
 namespace hopperpin {
+
+// Thrown by a controller's call to stop the run as interrupted (a Python
+// controller that raised KeyboardInterrupt: Ctrl-C while it ran).
+struct ControllerInterrupt {};
 
 // A controller written in Python, called back at the control period (the
 // bindings wrap the call so that it takes the GIL).
@@ -34,6 +39,8 @@ struct CallbackController {
 };
 
 using Controller = std::variant<HoppingController, JointHold, HeldTorque, CallbackController>;
+
+constexpr double kLoadFraction = 0.1;  // hopperpin.hops.LOAD_FRACTION
 
 struct Settings {
   double dt = 1e-4;
@@ -67,6 +74,7 @@ enum Cause : int {
   kFall = 7,
   kInterrupt = 8,
   kControllerError = 9,
+  kApex = 10,
 };
 
 struct StopInfo {
@@ -81,6 +89,13 @@ struct Event {
   double t;
   int8_t point;  // 0 heel, 1 toe
   int8_t kind;   // 0 touchdown, 1 lift-off
+};
+
+// A state to continue a run from (hopperpin.recording.HopperState).
+struct SavedState {
+  double t = 0.0;
+  double q[6] = {0.0}, v[6] = {0.0}, a[6] = {0.0}, ground[4] = {0.0};
+  std::vector<double> memory;  // the controller's, in its own field order
 };
 
 // Where one hopper's samples go: rows of preallocated arrays (numpy's).
@@ -113,9 +128,15 @@ class Hopper {
   // One physics step. Returns false, and leaves the state as it was, if the
   // step would make it non-finite (the cause is in `stop`).
   bool step(pinocchio::Data& data);
-  // Runs from the current state to the end, logging into `log`.
-  void run(pinocchio::Data& data, const LogView& log, const std::atomic<bool>& interrupt,
-           std::atomic<long>& steps_done);
+  // Runs from the current state for `steps` steps (or until it stops),
+  // logging into `log` if not null. If the steps run out, the stop is kCompleted
+  // with `finish`, and the hopper goes on running without.
+  void run(pinocchio::Data& data, const LogView* log, long steps, bool finish,
+           const std::atomic<bool>& interrupt, std::atomic<long>& steps_done);
+  // Continue from a saved state: the controller's memory restored (not reset) and
+  // called once there; the step count, events and hop record afresh.
+  void set_state(const SavedState& s, pinocchio::Data& data);
+  std::vector<double> memory() const;
 
   double hip_height() const;
   double body_tilt() const;
@@ -134,6 +155,9 @@ class Hopper {
   std::vector<Event> events;
   std::exception_ptr error;  // a Python controller's exception, if it raised
   long events_located = 0;
+  HopRecorder hops;
+  std::vector<SavedState> apexes;
+  long stop_at_apexes = 0;  // stop (kCompleted) once this many apexes are passed; 0: never
 
  private:
   void call_controller(pinocchio::Data& data, double at, const StepState& st);
@@ -142,7 +166,11 @@ class Hopper {
   StepState split_at_event(double g_start, double g_end, const StepState& full,
                            pinocchio::Data& data);
   double event_start_ = 0.0;
-  void record(const LogView& log);
+  void record(const LogView* log);
+  // The hop recorder after a step (prev: the state before it, or null at a start);
+  // true if the run must stop at the apex just passed.
+  bool observe(const double* prev_t, const StepState* prev);
+  void restore_memory(const std::vector<double>& memory);
   // The checks after a committed step; true if the run must stop.
   bool check_after_step();
   void set_stop(int status, int cause, std::initializer_list<double> values);
@@ -152,7 +180,9 @@ class Hopper {
 // Runs every hopper to its end on `threads` threads (the calling thread
 // included), each taking the next hopper not yet run. Python is not touched
 // unless a hopper has a CallbackController.
-void run_batch(std::vector<Hopper>& hoppers, const std::vector<LogView>& logs, int threads,
-               const std::atomic<bool>& interrupt, std::atomic<long>& steps_done);
+// `logs` empty: no samples. A hopper already stopped is not run.
+void run_batch(std::vector<Hopper>& hoppers, const std::vector<LogView>& logs, long steps,
+               bool finish, int threads, const std::atomic<bool>& interrupt,
+               std::atomic<long>& steps_done);
 
 }  // namespace hopperpin

@@ -9,6 +9,7 @@
 
 #include <cmath>
 #include <limits>
+#include <vector>
 
 #include <pinocchio/multibody/data.hpp>
 
@@ -76,6 +77,46 @@ struct HoppingMemory {
   double swing_time = 0.0;
 };
 
+// The memory as a vector in the order of hopperpin.control.hopping.MEMORY_FIELDS.
+inline std::vector<double> memory_vector(const HoppingMemory& m) {
+  return {static_cast<double>(m.phase), static_cast<double>(m.hops), m.armed ? 1.0 : 0.0,
+          m.stance_duration, m.touchdown_time, m.touchdown_x, m.last_mean_speed,
+          m.decompression_stiffness, m.placement_offset, m.stance_impulse, m.impulse_target,
+          m.last_time, m.flight_start, m.angle0, m.length0, m.com0[0], m.com0[1],
+          m.com_velocity0[0], m.com_velocity0[1], m.hip_offset[0], m.hip_offset[1],
+          m.touchdown_eta, m.touchdown_hip[0], m.touchdown_hip[1], m.swing_time};
+}
+constexpr std::size_t kMemoryFields = 25;
+
+inline void set_memory_vector(HoppingMemory& m, const std::vector<double>& x) {
+  if (x.size() != kMemoryFields) return;
+  m.phase = static_cast<int>(x[0]);
+  m.hops = static_cast<int>(x[1]);
+  m.armed = x[2] != 0.0;
+  m.stance_duration = x[3];
+  m.touchdown_time = x[4];
+  m.touchdown_x = x[5];
+  m.last_mean_speed = x[6];
+  m.decompression_stiffness = x[7];
+  m.placement_offset = x[8];
+  m.stance_impulse = x[9];
+  m.impulse_target = x[10];
+  m.last_time = x[11];
+  m.flight_start = x[12];
+  m.angle0 = x[13];
+  m.length0 = x[14];
+  m.com0[0] = x[15];
+  m.com0[1] = x[16];
+  m.com_velocity0[0] = x[17];
+  m.com_velocity0[1] = x[18];
+  m.hip_offset[0] = x[19];
+  m.hip_offset[1] = x[20];
+  m.touchdown_eta = x[21];
+  m.touchdown_hip[0] = x[22];
+  m.touchdown_hip[1] = x[23];
+  m.swing_time = x[24];
+}
+
 class HoppingController {
  public:
   HoppingController(const Robot* robot, const ControllerParams& p, const FlightPlan& plan)
@@ -91,6 +132,11 @@ class HoppingController {
 
   HoppingMemory memory;
   ControllerParams& params() { return p_; }
+  // New gains and plan from now on; the memory is kept.
+  void set_params(const ControllerParams& p, const FlightPlan& plan) {
+    p_ = p;
+    plan_ = plan;
+  }
   const ControllerParams& params() const { return p_; }
   const LegSensor& sensor() const { return s_; }
 

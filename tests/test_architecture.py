@@ -29,12 +29,13 @@ LAYERS: list[tuple[str, set[str]]] = [
     ("foundations", {"exceptions", "files", "memory", "outputs"}),
     ("params", {"params"}),
     ("model", {"model"}),
-    ("dynamics | contact", {"dynamics", "contact"}),
+    ("dynamics | contact | zmp", {"dynamics", "contact", "zmp"}),
     ("control", {"control"}),
     (
         "engine",
         {
             "results",
+            "hops",
             "derived",
             "integrators",
             "recording",
@@ -46,7 +47,7 @@ LAYERS: list[tuple[str, set[str]]] = [
             "config",
         },
     ),
-    ("analysis", {"zmp", "metrics", "stability"}),
+    ("analysis", {"metrics", "stability"}),
     ("plots | viz", {"plots", "viz", "mjcf"}),
     ("cli", {"cli"}),
 ]
@@ -65,12 +66,13 @@ ALLOWED: dict[str, set[str]] = {
     "memory": {"exceptions"},
     "outputs": set(),
     "control": {"control", "dynamics", "model", "params", "exceptions"},
-    "results": {"exceptions", "files", "plots", "metrics"},
+    "results": {"exceptions", "files", "hops", "model", "params"},
+    "hops": {"control", "model", "zmp"},
     "derived": {"control", "model", "params", "zmp"},
     "integrators": {"contact", "control"},
-    "recording": {"derived", "exceptions", "model", "params", "results"},
-    "reference": {"contact", "control", "integrators", "model", "params", "recording"},
-    "engine": {"control", "exceptions", "model", "params", "recording"},
+    "recording": {"control", "derived", "exceptions", "model", "params", "results"},
+    "reference": {"contact", "control", "hops", "integrators", "model", "params", "recording"},
+    "engine": {"control", "exceptions", "hops", "model", "params", "recording"},
     "sim": {"control", "engine", "exceptions", "model", "params", "recording", "reference"}
     | {"results"},
     "batch": {"control", "engine", "exceptions", "model", "params", "recording", "reference"}
@@ -78,8 +80,8 @@ ALLOWED: dict[str, set[str]] = {
     "scenarios": {"control", "exceptions", "model", "params", "results", "sim"},
     "config": {"exceptions", "model", "params", "scenarios"},
     "mjcf": {"exceptions", "model", "params", "results"},
-    "zmp": {"results"},
-    "metrics": {"files", "results", "zmp"},
+    "zmp": set(),
+    "metrics": {"hops", "results", "zmp"},
     "stability": {"exceptions"},
     "plots": {"exceptions", "files", "model", "results", "zmp"},
     "viz": {"viz", "exceptions", "files", "model", "results", "plots"},
@@ -101,17 +103,9 @@ ALLOWED: dict[str, set[str]] = {
     },
 }
 
-#: Imports that go up the layers, which are to go: listed so that none can be added
-#: unseen, and struck from here as each goes. ``SimResult.plot`` and
-#: ``SimResult.metrics`` delegate (lazily) to the layers above the engine, which
-#: closes the cycles results -> plots -> results and results -> metrics ->
-#: results; the derived channels of the engine compute both ZMPs with the
-#: functions of the analysis layer's ``zmp``.
-UPWARD: dict[tuple[str, str], str] = {
-    ("results", "plots"): "SimResult.plot delegates to plots.paper_figures",
-    ("results", "metrics"): "SimResult.metrics delegates to metrics.hop_metrics",
-    ("derived", "zmp"): "the derived channels compute zmp_cop and zmp_point_mass",
-}
+#: Imports that go up the layers, each with its reason, so that none can be added unseen
+#: (there are none: a module imports only from the layers below its own).
+UPWARD: dict[tuple[str, str], str] = {}
 HEAVY = ("matplotlib", "meshcat", "mujoco")
 
 #: Within the viz package, module -> the viz modules it may import: the scene knows

@@ -66,7 +66,7 @@ def test_batch_equals_single_runs(paper_runs: tuple) -> None:
         assert set(s.events["kind"].tolist()) == {0, 1}
         assert set(s.arrays["phase"].tolist()) == {0, 1, 2}
         assert set(b.arrays) == set(CHANNELS)
-        assert b.meta["batch_index"] == i and b.meta["batch_size"] == 4
+        assert b.record.batch_index == i and b.record.batch_size == 4
         assert_identical(b, s)
 
 
@@ -106,7 +106,7 @@ def test_stopped_hoppers_match_single_runs(hopper: HopperModel) -> None:
     batch = BatchSimulator(hopper, [m() for m in makers], cfg.ground, sim).run(q0s)
     singles = [Simulator(hopper, m(), cfg.ground, sim).run(q0s[i]) for i, m in enumerate(makers)]
     assert [r.status for r in batch] == ["completed", "fell", "diverged"]
-    assert batch[1].meta["steps"] < sim.n_steps  # stopped hoppers are not stepped on
+    assert batch[1].record.steps < sim.n_steps  # stopped hoppers are not stepped on
     for b, s in zip(batch, singles, strict=True):
         assert_identical(b, s)
 

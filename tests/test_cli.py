@@ -100,10 +100,10 @@ def test_overrides_are_applied(tmp_path: Path) -> None:
     )
     assert code == 0
     result = SimResult.load(out / "results.npz")
-    assert result.meta["dt"] == pytest.approx(5e-5)
+    assert result.record.dt == pytest.approx(5e-5)
     assert np.diff(result.t)[0] == pytest.approx(1e-3)
-    assert result.meta["config"]["controller"]["desired_speed"] == 0.25
-    assert result.meta["scenario"] == "in_place"
+    assert result.record.controller_params.desired_speed == 0.25
+    assert result.record.scenario == "in_place"
 
 
 def test_default_output_folder(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> None:
@@ -380,7 +380,7 @@ def test_negative_number_is_read_as_the_options_value(
     out = tmp_path / "neg"
     args = ("--scenario", "in_place", "--desired-speed", "-.5", "--duration", "0.01")
     assert simulate_bare(*args, "--out", str(out)) == 0
-    assert SimResult.load(out / "results.npz").meta["config"]["controller"]["desired_speed"] == -0.5
+    assert SimResult.load(out / "results.npz").record.controller_params.desired_speed == -0.5
 
 
 def test_run_outcome_is_said_once(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:

@@ -183,7 +183,7 @@ def test_loaded_config_runs(tmp_path: Path) -> None:
     path = write(tmp_path, 'scenario = "drop"\n[sim]\nduration = 0.05\n')
     result = load_config(path).run()
     assert result.status == "completed"
-    assert result.meta["scenario"] == "run"
+    assert result.record.scenario == "run"
 
 
 # --------------------------------------------------------------------------- stiffness warning

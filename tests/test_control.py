@@ -156,7 +156,7 @@ def test_spring_force_is_the_preloaded_eq_26(paper_run):
     the logged hip and ankle: f_z = (F_p + K_s max(0, L_0 - L)) (z_hip - z_ankle) / L, with
     K_s the logged stiffness, K_s1 until the hip stops descending."""
     result, _ = paper_run
-    ctl = result.meta["config"]["controller"]
+    ctl = result.record.controller_params
     # Sample k logs the force held over the step that ends at t_k, set from the state at
     # t_(k-1) (every step is logged here), except where the phase changed inside the step:
     # there the controller acted again at the event, from the state then (not logged).
@@ -166,11 +166,11 @@ def test_spring_force_is_the_preloaded_eq_26(paper_run):
     leg = result.hip[k - 1] - result.ankle[k - 1]
     L = np.hypot(leg[:, 0], leg[:, 1])
     K = result.spring_stiffness[k]
-    f = ctl["spring_preload"] + K * np.maximum(0.0, ctl["leg_rest_length"] - L)
+    f = ctl.spring_preload + K * np.maximum(0.0, ctl.leg_rest_length - L)
     np.testing.assert_allclose(result.spring_force[k, 1], f * leg[:, 1] / L, rtol=1e-9, atol=1e-9)
-    assert np.all(np.hypot(*result.spring_force[k].T) >= ctl["spring_preload"] * 0.95)
+    assert np.all(np.hypot(*result.spring_force[k].T) >= ctl.spring_preload * 0.95)
     compression = result.phase == 1
-    assert np.all(result.spring_stiffness[compression] == ctl["compression_stiffness"])
+    assert np.all(result.spring_stiffness[compression] == ctl.compression_stiffness)
 
 
 def test_height_control_counts_the_preloads_work(paper_run):
@@ -180,7 +180,7 @@ def test_height_control_counts_the_preloads_work(paper_run):
     every apex would be that much too high. From hop 2 each apex is within 2 cm of the
     target (the hip's height counts the legs' swing, which the energy balance leaves out)."""
     result, metrics = paper_run
-    target = result.meta["config"]["controller"]["apex_height"]
+    target = result.record.controller_params.apex_height
     apex = np.array([h.apex_height for h in metrics.hops[1:]])
     assert np.all(np.abs(apex - target) < 0.02), apex
 
@@ -190,7 +190,7 @@ def test_foot_lands_at_a_fraction_of_the_hips_velocity(paper_run):
     of each hop, the foot (whose velocity is (xdot, zdot) of q) moves at (1 - landing_match)
     of the hip's velocity, to within the ballistic prediction's error."""
     result, _ = paper_run
-    r = result.meta["config"]["flight_plan"]["landing_match"]
+    r = result.record.flight_plan.landing_match
     loaded = result.contact_force[:, :, 1].sum(axis=1) > 0.0
     first = np.flatnonzero(loaded[1:] & ~loaded[:-1])  # the sample before each contact
     assert first.size >= 40
@@ -207,7 +207,7 @@ def test_hip_acceleration_follows_the_commanded_force(paper_run):
     own inertia (0.9 of 10.9 kg). Checked once the landing's transient is over (20 ms) and
     the spring carries at least 30 % of the weight, from hop 2."""
     result, metrics = paper_run
-    weight = result.meta["total_mass"] * G
+    weight = result.record.total_mass * G
     since = _time_since_touchdown(result, metrics.hops[1:])
     sel = (since >= 0.02) & (result.spring_force[:, 1] >= 0.3 * weight)
     hip, F = result.hip[sel], result.spring_force[sel]
@@ -220,7 +220,7 @@ def test_hip_acceleration_follows_the_commanded_force(paper_run):
 def test_contact_forces_unilateral_and_inside_friction_cone(paper_run):
     result, _ = paper_run
     f = result.contact_force
-    mu = result.meta["ground"]["friction_coefficient"]
+    mu = result.record.ground.friction_coefficient
     assert np.all(f[..., 1] >= 0.0)
     assert np.all(np.abs(f[..., 0]) <= mu * f[..., 1] + 1e-9)
 

@@ -28,7 +28,7 @@ def assert_identical(a: SimResult, b: SimResult) -> None:
     """Every channel, the events, the status and the message equal bit for bit."""
     assert a.status == b.status, (a.message, b.message)
     assert a.message == b.message
-    assert a.meta["steps"] == b.meta["steps"]
+    assert a.record.steps == b.record.steps
     np.testing.assert_array_equal(a.events, b.events)
     assert set(a.arrays) == set(b.arrays)
     for name in a.arrays:
@@ -51,7 +51,7 @@ def both_engines(hopper: HopperModel, cfg, **sim_changes) -> tuple[SimResult, Si
 def test_paper_20_s_identical(hopper: HopperModel) -> None:
     compiled, reference = both_engines(hopper, get_scenario("paper"))
     assert compiled.status == "completed"
-    assert compiled.meta["engine"] == "compiled" and reference.meta["engine"] == "reference"
+    assert compiled.record.engine == "compiled" and reference.record.engine == "reference"
     assert len(compiled.events) > 150  # about 50 hops: every phase of the gait is exercised
     assert set(compiled.phase.tolist()) == {0, 1, 2}
     assert_identical(compiled, reference)
@@ -162,7 +162,7 @@ def test_stops_identical(hopper: HopperModel, controller, ground, sim, status) -
     assert_identical(*runs)
     # The final state is recorded, and is finite.
     r = runs[0]
-    assert r.t[-1] == pytest.approx(r.meta["steps"] * sim.dt)
+    assert r.t[-1] == pytest.approx(r.record.steps * sim.dt)
     assert np.isfinite(r.q).all() and np.isfinite(r.contact_force).all()
 
 

@@ -38,7 +38,7 @@ def test_explicit_diverges_where_implicit_settles_to_the_static_state(hopper, dt
     assert f[:, 1].sum() == pytest.approx(weight, rel=2e-3)
     assert abs(f[:, 0].sum()) < 2e-3 * weight
     # Each point's penetration is its load over K_n (eq. (2) at rest).
-    k_n = run.meta["ground"]["normal_stiffness"]
+    k_n = run.record.ground.normal_stiffness
     np.testing.assert_allclose(run.ground[-1, :, 1], -f[:, 1] / k_n, rtol=2e-3)
 
 
@@ -53,7 +53,7 @@ def test_logged_forces_are_unilateral_inside_the_cone_and_drive_the_momentum(hop
     run = get_scenario("paper").with_changes(sim=sim).run(hopper)
     assert run.status == "completed", run.message
     f = run.contact_force
-    mu = run.meta["ground"]["friction_coefficient"]
+    mu = run.record.ground.friction_coefficient
     assert np.all(f[..., 1] >= 0.0)
     assert np.all(np.abs(f[..., 0]) <= mu * f[..., 1] * (1 + 1e-12))
     model, data = hopper.model, hopper.create_data()

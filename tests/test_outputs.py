@@ -126,7 +126,7 @@ def test_a_configured_name_cannot_write_outside_the_output_folder(
     outputs = ["animation.html", "results.npz", "summary.json"]
     everything = sorted(p.name for p in tmp_path.rglob("*"))
     assert everything == sorted(["a", "b", "evil.toml", "out", "x", *outputs])
-    assert SimResult.load(work / "out" / "x" / "results.npz").meta["scenario"] == "../../x"
+    assert SimResult.load(work / "out" / "x" / "results.npz").record.scenario == "../../x"
 
 
 def test_out_that_cannot_be_a_folder_is_refused_before_the_run(

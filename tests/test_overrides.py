@@ -292,12 +292,12 @@ def test_options_and_set_apply_over_a_file(tmp_path: Path) -> None:
     assert summary["status"] == "completed"
     from hopperpin.results import SimResult
 
-    meta = SimResult.load(out / "results.npz").meta
-    sim = meta["config"]["sim"]
+    record = SimResult.load(out / "results.npz").record
+    sim = record.config["sim"]
     assert sim["dt"] == 5e-5
     assert sim["control_period"] == 1e-3  # the file's period, in seconds, kept
     assert sim["duration"] == 0.02 and sim["log_every"] == 4
-    assert meta["config"]["ground"]["normal_stiffness"] == 4e4
+    assert record.ground.normal_stiffness == 4e4
 
 
 def test_dt_not_dividing_the_files_control_period_is_refused(

@@ -18,9 +18,10 @@ from hypothesis import strategies as st
 
 from hopperpin import ConfigError
 from hopperpin.config import load_config
+from hopperpin.hops import HOP_DTYPE
 from hopperpin.model import HopperModel
 from hopperpin.params import ControllerParams, GroundParams, SimParams
-from hopperpin.results import CHANNELS, EVENT_DTYPE, STATUSES, SimResult
+from hopperpin.results import CHANNELS, EVENT_DTYPE, STATUSES, RunRecord, SimResult
 from hopperpin.scenarios import CONTROLLERS, SCENARIOS, get_scenario
 
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -380,12 +381,32 @@ def sim_results(draw) -> SimResult:
     events["t"] = draw(st.lists(st.floats(0, 10), min_size=n_events, max_size=n_events))
     events["point"] = draw(st.lists(st.integers(0, 1), min_size=n_events, max_size=n_events))
     events["kind"] = draw(st.lists(st.integers(0, 1), min_size=n_events, max_size=n_events))
+    hops = np.zeros(draw(st.integers(0, 2)), dtype=HOP_DTYPE)
+    for name in HOP_DTYPE.names:
+        hops[name] = draw(
+            st.lists(st.floats(width=64), min_size=len(hops), max_size=len(hops))
+            if name != "index"
+            else st.lists(st.integers(1, 99), min_size=len(hops), max_size=len(hops))
+        )
+    record = RunRecord(
+        engine=draw(st.sampled_from(["compiled", "reference"])),
+        sim=SimParams(duration=draw(st.floats(1e-3, 100.0))),
+        ground=GroundParams(friction_coefficient=draw(st.floats(0.0, 2.0))),
+        controller="HoppingController",
+        total_mass=10.9,
+        gravity=9.81,
+        support=(-0.1, 0.1),
+        urdf="hopper.urdf",
+        controller_params=ControllerParams(),
+        extra=draw(st.dictionaries(st.text(max_size=6), json_values, max_size=4)),
+    )
     return SimResult(
         status=draw(st.sampled_from(STATUSES)),
         message=draw(messages),
         arrays=arrays,
+        record=record,
         events=events,
-        meta=draw(st.dictionaries(st.text(max_size=6), json_values, max_size=4)),
+        hops=hops,
     )
 
 
@@ -398,7 +419,8 @@ def test_results_round_trip_exactly(result: SimResult) -> None:
         back = SimResult.load(path)
     assert back.status == result.status
     assert back.message == result.message
-    assert back.meta == result.meta
+    assert back.record == result.record
+    assert back.hops.tobytes() == result.hops.tobytes()
     assert back.arrays.keys() == result.arrays.keys()
     for name, arr in result.arrays.items():
         assert back.arrays[name].dtype == arr.dtype, name

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import csv
+import dataclasses
 import io
 import json
 import math
@@ -30,7 +31,7 @@ def result(hopper: HopperModel) -> SimResult:
         JointHold(kp=600.0, kd=4.0),
         q0,
         sim=SimParams(duration=0.25, log_every=10),
-        meta={"scenario": "test", "note": "unicode: θ₁ ok", "numbers": [1, 2.5]},
+        info={"scenario": "test", "extra": {"note": "unicode: θ₁ ok", "numbers": [1, 2.5]}},
     )
     assert len(run.events) >= 3
     assert np.isnan(run.zmp_cop).any()
@@ -59,8 +60,11 @@ def test_round_trip_is_exact(result: SimResult, saved: Path) -> None:
     back = SimResult.load(saved)
     assert back.status == result.status
     assert back.message == result.message
-    assert back.meta == result.meta
-    assert back.meta["note"] == "unicode: θ₁ ok"
+    assert back.record == result.record
+    assert back.record.extra["note"] == "unicode: θ₁ ok"
+    assert back.record.sim == SimParams(duration=0.25, log_every=10)
+    assert back.hops.dtype == result.hops.dtype
+    np.testing.assert_array_equal(back.hops, result.hops)
     assert set(back.arrays) == set(result.arrays) >= set(CHANNELS)
     for name, arr in result.arrays.items():
         got = back.arrays[name]
@@ -82,11 +86,15 @@ def test_round_trip_of_a_stopped_run(hopper: HopperModel, tmp_path: Path) -> Non
         "diverged",
         "the state became non-finite at t = 1 s (step 2)",
         run.arrays,
+        dataclasses.replace(run.record, extra={"why": "test"}),
         run.events,
-        {"why": "test"},
     )
     back = SimResult.load(stopped.save(tmp_path / "d.npz"))
-    assert (back.status, back.message, back.meta) == (stopped.status, stopped.message, stopped.meta)
+    assert (back.status, back.message, back.record) == (
+        stopped.status,
+        stopped.message,
+        stopped.record,
+    )
     assert not back.success
 
 
@@ -101,15 +109,26 @@ def test_save_writes_exactly_the_given_path_with_normal_permissions(
     assert SimResult.load(path).status == result.status
 
 
-def test_meta_accepts_numpy_scalars(result: SimResult, tmp_path: Path) -> None:
-    run = SimResult(
-        result.status,
-        result.message,
-        result.arrays,
-        result.events,
-        {"dt": np.float64(1e-4), "n": np.int64(3), "v": np.arange(2)},
-    )
-    assert SimResult.load(run.save(tmp_path / "m.npz")).meta == {"dt": 1e-4, "n": 3, "v": [0, 1]}
+def test_record_extra_accepts_numpy_scalars(result: SimResult, tmp_path: Path) -> None:
+    extra = {"dt": np.float64(1e-4), "n": np.int64(3), "v": np.arange(2)}
+    run = dataclasses.replace(result, record=dataclasses.replace(result.record, extra=extra))
+    back = SimResult.load(run.save(tmp_path / "m.npz"))
+    assert back.record.extra == {"dt": 1e-4, "n": 3, "v": [0, 1]}
+
+
+def test_channels_are_attributes_listed_by_dir_and_help(result: SimResult) -> None:
+    names = dir(result)
+    for name, (_, _, unit, description) in CHANNELS.items():
+        assert name in names
+        assert getattr(type(result), name).__doc__.startswith(description)
+        assert f"[{unit}]" in getattr(type(result), name).__doc__ or not unit
+        np.testing.assert_array_equal(getattr(result, name), result.arrays[name])
+
+
+def test_repr_is_one_short_line(result: SimResult) -> None:
+    text = repr(result)
+    assert "\n" not in text and len(text) < 120
+    assert text.startswith("SimResult(status='completed'") and "engine='compiled'" in text
 
 
 # ---------------------------------------------------------------- refusals
@@ -222,11 +241,11 @@ def test_channel_of_wrong_shape_or_dtype(saved: Path) -> None:
 
 def test_object_array_is_refused_not_unpickled(saved: Path) -> None:
     payload = _payload(saved)
-    payload["meta"] = np.array([{"evil": "pickle"}], dtype=object)
+    payload["record"] = np.array([{"evil": "pickle"}], dtype=object)
     with open(saved, "wb") as fh:
         np.savez(fh, **payload)  # numpy pickles object arrays
     with zipfile.ZipFile(saved) as zf:
-        assert "meta.npy" in zf.namelist()
+        assert "record.npy" in zf.namelist()
     with pytest.raises(ResultsFormatError, match="object array"):
         SimResult.load(saved)
 
@@ -235,8 +254,10 @@ def test_object_array_is_refused_not_unpickled(saved: Path) -> None:
     ("key", "value", "match"),
     [
         ("status", np.array("exploded"), "unknown status 'exploded'"),
-        ("meta", np.array("{not json"), "meta entry is not valid JSON"),
-        ("meta", np.array("[1, 2]"), "meta entry is not a JSON object"),
+        ("record", np.array("{not json"), "run record is not valid JSON"),
+        ("record", np.array("[1, 2]"), "run record is not a JSON object"),
+        ("record", np.array('{"engine": "compiled"}'), "run record is incomplete or bad"),
+        ("hops", np.zeros(3), "hops have shape"),
         ("events", np.zeros(3), "events have shape"),
         ("message", np.array(3), "'message'.*expected a single string"),
     ],
@@ -263,7 +284,7 @@ def test_results_format_error_is_a_value_error(saved: Path) -> None:
 
 def test_unknown_status_is_refused_on_construction(result: SimResult) -> None:
     with pytest.raises(ResultsFormatError, match="unknown status"):
-        SimResult("great", "", result.arrays)
+        SimResult("great", "", result.arrays, result.record)
 
 
 # ---------------------------------------------------------------- CSV
@@ -303,7 +324,7 @@ def test_csv_round_trips_extreme_values_and_writes_integers_as_integers(
     arrays["zmp_cop"] = np.array(extremes)
     arrays["q"][:, 1] = [1e308, -1e-308, 2.0**-1074, 1 / 3, 123456789.123456789, 1e16 + 2]
     arrays["contact_mode"][:] = [[0, 1], [2, 0], [1, 1], [0, 0], [2, 2], [1, 0]]
-    small = SimResult(result.status, result.message, arrays)
+    small = SimResult(result.status, result.message, arrays, result.record)
     path = small.to_csv(tmp_path / "x.csv")
     with open(path, newline="", encoding="utf-8") as fh:
         rows = list(csv.reader(fh))
@@ -361,9 +382,8 @@ def test_atomic_write_replaces_on_success(tmp_path: Path) -> None:
 
 
 def test_save_failure_leaves_no_file(result: SimResult, tmp_path: Path) -> None:
-    bad = SimResult(
-        result.status, result.message, result.arrays, result.events, {"unserialisable": object()}
-    )
+    record = dataclasses.replace(result.record, extra={"unserialisable": object()})
+    bad = dataclasses.replace(result, record=record)
     with pytest.raises(TypeError, match="not JSON-able"):
         bad.save(tmp_path / "x.npz")
     assert list(tmp_path.iterdir()) == []
@@ -373,7 +393,7 @@ def test_saved_file_is_a_plain_npz(saved: Path) -> None:
     """Readable without hopperpin: numpy, no pickle, channels by name."""
     payload = _payload(saved)
     assert int(payload["format_version"]) == FORMAT_VERSION
-    assert json.loads(str(payload["meta"]))["scenario"] == "test"
+    assert json.loads(str(payload["record"]))["scenario"] == "test"
     assert payload["q"].shape[1:] == (6,)
     buf = io.BytesIO(saved.read_bytes())
     with zipfile.ZipFile(buf) as zf:

@@ -288,7 +288,7 @@ def test_ground_energy_ledger_closes(
     step, so it does not halve smoothly.
     """
     run = (bounce_runs if scenario == "bounce" else passive_runs)[1.0e-4]
-    dt = run.meta["dt"]
+    dt = run.record.dt
     f = run.contact_force[1:]
     vel_ground = np.diff(run.ground, axis=0) / dt
     vel_point = _law_point_velocities(hopper, run)[:-1]
@@ -337,7 +337,7 @@ def test_linear_momentum_changes_by_contact_impulse_and_gravity(
     and so |err| <= 1.25 dt max|...| (~1e-3 N s against impulses of 54 N s).
     """
     run = bounce_runs[1.0e-4]
-    dt = run.meta["dt"]
+    dt = run.record.dt
     m, g = hopper.total_mass, hopper.gravity
     p, A, drift = _centroidal(hopper, run)
     np.testing.assert_allclose(p, m * run.com_velocity, rtol=0, atol=1e-12)
@@ -372,7 +372,7 @@ def test_midpoint_step_obeys_newton_at_mid_step(
     4 times smaller when dt halves (observed 4.1), and 1.5e-4 N s at dt = 1e-4 against
     impulses of 54 N s (semi-implicit Euler: 3.3e-3)."""
     run = midpoint_runs["bounce"][1.0e-4]
-    dt = run.meta["dt"]
+    dt = run.record.dt
     m, g = hopper.total_mass, hopper.gravity
     model, data = hopper.model, hopper.create_data()
     gravity = np.array([0.0, -m * g])
@@ -415,11 +415,11 @@ def test_saved_forces_unilateral_in_the_cone_and_consistent(
     path = bounce_runs[1.0e-4].save(tmp_path / "results.npz")
     run = SimResult.load(path)
     f = run.contact_force
-    mu = run.meta["ground"]["friction_coefficient"]
+    mu = run.record.ground.friction_coefficient
     assert f[..., 1].min() >= 0.0
     assert np.all(np.abs(f[..., 0]) <= mu * f[..., 1] * (1 + 1e-12))
     assert np.all(f[0] == 0.0)  # sample 0: no step taken yet
-    m, g, dt = hopper.total_mass, hopper.gravity, run.meta["dt"]
+    m, g, dt = hopper.total_mass, hopper.gravity, run.record.dt
     dp = m * (run.com_velocity[-1] - run.com_velocity[0])
     expected = (f[1:].sum(axis=1) * dt).sum(axis=0) + np.array([0.0, -m * g * run.t[-1]])
     # Tolerance: the O(dt) error of the previous test, 1e-3 N s, times 5.
@@ -546,7 +546,7 @@ def test_events_mark_the_contact_mode_changes(
     """
     fine = bounce_runs[1.0e-4]
     run = fine if log_every == 1 else bounce(hopper, 1.0e-4, log_every=log_every)
-    dt = run.meta["dt"]
+    dt = run.record.dt
     expected = []
     touching = fine.contact_mode != 0
     for k in range(1, len(fine)):
@@ -608,7 +608,7 @@ def test_nan_torque_stops_the_run_as_diverged(hopper: HopperModel, log_every: in
     assert not run.success
     assert "the step from t = 0.050300 s (step 503)" in run.message
     assert "controller" in run.message and "nan" in run.message
-    assert run.meta["steps"] == 503
+    assert run.record.steps == 503
     # Every sample up to step 503, and step 503 itself if it was not one of them.
     assert len(run) == 503 // log_every + 1 + (503 % log_every != 0)
     assert run.t[-1] == pytest.approx(0.0503, abs=1e-15)
@@ -633,7 +633,7 @@ def test_absurd_ground_with_large_step_diverges(hopper: HopperModel, log_every: 
     assert run.status == "diverged"
     assert "step" in run.message and "t = " in run.message
     assert "created energy" in run.message or "blew up" in run.message
-    assert run.meta["steps"] < 50
+    assert run.record.steps < 50
     assert len(run) >= 2 and _all_recorded_finite(run)
 
 
@@ -647,7 +647,7 @@ def test_a_limp_robot_falls(hopper: HopperModel) -> None:
     assert run.status == "fell"
     assert "fell at t = " in run.message and "(step " in run.message
     assert run.t[-1] < 3.0
-    assert run.meta["steps"] == round(run.t[-1] / 1.0e-4)
+    assert run.record.steps == round(run.t[-1] / 1.0e-4)
     assert run.hip[-1, 1] < SimParams().fall_hip_height <= run.hip[-2, 1]
 
 
@@ -658,10 +658,32 @@ def test_keyboard_interrupt_keeps_the_results(hopper: HopperModel) -> None:
                 raise KeyboardInterrupt
             return super().compute(t, q, v)
 
-    run = simulate(hopper, Interrupting(), Q_PASSIVE, sim=SimParams(duration=1.0, log_every=10))
-    assert run.status == "interrupted"
-    assert "stopped by the user at t = " in run.message
-    assert 0.015 < run.t[-1] <= 0.02 + 1e-12
+    for engine in ("compiled", "reference"):
+        run = simulate(
+            hopper,
+            Interrupting(),
+            Q_PASSIVE,
+            sim=SimParams(duration=1.0, log_every=10),
+            engine=engine,
+        )
+        assert run.status == "interrupted"
+        assert "stopped by the user at t = 0.020100 s (step 201)" in run.message
+        # The controller raised at its first call past 0.02 s, at step 201: the state
+        # then is the final sample.
+        assert run.t[-1] == pytest.approx(0.0201, abs=1e-12)
+
+
+class Failing(JointHold):
+    def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        if t > 0.01:
+            raise ArithmeticError("the controller's own error")
+        return super().compute(t, q, v)
+
+
+@pytest.mark.parametrize("engine", ["compiled", "reference"])
+def test_a_controllers_error_reaches_the_caller(hopper: HopperModel, engine: str) -> None:
+    with pytest.raises(ArithmeticError, match="the controller's own error"):
+        simulate(hopper, Failing(), Q_PASSIVE, sim=SimParams(duration=0.1), engine=engine)
 
 
 def test_simulator_rejects_bad_initial_state(hopper: HopperModel) -> None:

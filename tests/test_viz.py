@@ -178,8 +178,8 @@ def test_arrow_heads_have_one_size_whatever_the_force(
         paper_result.status,
         paper_result.message,
         {**paper_result.arrays, "contact_force": forces},
+        paper_result.record,
         paper_result.events,
-        paper_result.meta,
     )
     poses = viz.HopperScene(viz.offline_visualizer(), weakened).poses(int(strong))
     assert max(poses[base][1]) < 1e-3
@@ -324,7 +324,7 @@ def test_legend_in_the_html(paper_result: SimResult, tmp_path: Path) -> None:
     page = path.read_text()
     assert f'<div id="{viz.html.LEGEND_ID}"' in page
     legend = page.split(f'<div id="{viz.html.LEGEND_ID}"', 1)[1].split("<script>", 1)[0]
-    entries = viz.scene.legend_entries(viz.scene.hopper_for(paper_result))
+    entries = viz.scene.legend_entries(paper_result.record.load_model())
     assert len(entries) == 6
     for entry in entries:
         assert entry.label in legend

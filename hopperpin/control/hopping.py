@@ -29,6 +29,7 @@ import math
 import numpy as np
 
 from ..dynamics import flight_joint_torques
+from ..exceptions import ParameterError
 from ..model import HopperModel
 from ..params import ControllerParams, FlightPlan
 from .base import Phase
@@ -36,6 +37,41 @@ from .kinematics import LegSensor, leg_inverse_kinematics
 
 #: Time step of the finite differences that give the flight reference's rates [s].
 _REFERENCE_STEP = 1e-3
+
+
+#: What the controller remembers between calls, by name (the compiled engine's
+#: ``HoppingMemory``): :meth:`HoppingController.memory` and ``set_memory``.
+MEMORY_FIELDS: tuple[str, ...] = (
+    "phase",
+    "hops",
+    "armed",
+    "stance_duration",
+    "touchdown_time",
+    "touchdown_x",
+    "last_mean_speed",
+    "decompression_stiffness",
+    "placement_offset",
+    "stance_impulse",
+    "impulse_target",
+    "last_time",
+    "flight_start",
+    "angle0",
+    "length0",
+    "com0_x",
+    "com0_z",
+    "com_velocity0_x",
+    "com_velocity0_z",
+    "hip_offset_x",
+    "hip_offset_z",
+    "touchdown_eta",
+    "touchdown_hip_x",
+    "touchdown_hip_z",
+    "swing_time",
+)
+#: The memory's times [s] and world x positions [m]: a state shifted in time or along the
+#: ground shifts these with it (the rest is invariant).
+MEMORY_TIMES: tuple[str, ...] = ("touchdown_time", "last_time", "flight_start", "touchdown_eta")
+MEMORY_POSITIONS: tuple[str, ...] = ("touchdown_x", "com0_x", "touchdown_hip_x")
 
 
 def _length(x: float, z: float) -> float:
@@ -104,6 +140,66 @@ class HoppingController:
         self._touchdown_x = 0.0
         self.last_mean_speed = math.nan
         self._start_flight(t, q, v)
+
+    def memory(self) -> dict[str, float]:
+        """What the controller remembers between calls (:data:`MEMORY_FIELDS`)."""
+        return {
+            "phase": float(self.phase),
+            "hops": float(self.hops),
+            "armed": float(self._armed),
+            "stance_duration": self.stance_duration,
+            "touchdown_time": self.touchdown_time,
+            "touchdown_x": float(self._touchdown_x),
+            "last_mean_speed": self.last_mean_speed,
+            "decompression_stiffness": self._decompression_stiffness,
+            "placement_offset": self._placement_offset,
+            "stance_impulse": self._stance_impulse,
+            "impulse_target": self._impulse_target,
+            "last_time": self._last_time,
+            "flight_start": self._flight_start,
+            "angle0": self._angle0,
+            "length0": self._length0,
+            "com0_x": self._com0[0],
+            "com0_z": self._com0[1],
+            "com_velocity0_x": self._com_velocity0[0],
+            "com_velocity0_z": self._com_velocity0[1],
+            "hip_offset_x": float(self._hip_offset[0]),
+            "hip_offset_z": float(self._hip_offset[1]),
+            "touchdown_eta": self._touchdown_eta,
+            "touchdown_hip_x": self._touchdown_hip[0],
+            "touchdown_hip_z": self._touchdown_hip[1],
+            "swing_time": self._swing_time,
+        }
+
+    def set_memory(self, memory: dict[str, float]) -> None:
+        """Restore what :meth:`memory` returned (every field of :data:`MEMORY_FIELDS`)."""
+        missing = set(MEMORY_FIELDS) - set(memory)
+        if missing:
+            raise ParameterError(
+                f"controller memory lacks {sorted(missing)}", field="memory", value=memory
+            )
+        m = {k: float(memory[k]) for k in MEMORY_FIELDS}
+        self.phase = Phase(int(m["phase"]))
+        self.hops = int(m["hops"])
+        self._armed = bool(m["armed"])
+        self.stance_duration = m["stance_duration"]
+        self.touchdown_time = m["touchdown_time"]
+        self._touchdown_x = m["touchdown_x"]
+        self.last_mean_speed = m["last_mean_speed"]
+        self._decompression_stiffness = m["decompression_stiffness"]
+        self._placement_offset = m["placement_offset"]
+        self._stance_impulse = m["stance_impulse"]
+        self._impulse_target = m["impulse_target"]
+        self._last_time = m["last_time"]
+        self._flight_start = m["flight_start"]
+        self._angle0 = m["angle0"]
+        self._length0 = m["length0"]
+        self._com0 = (m["com0_x"], m["com0_z"])
+        self._com_velocity0 = (m["com_velocity0_x"], m["com_velocity0_z"])
+        self._hip_offset = (m["hip_offset_x"], m["hip_offset_z"])
+        self._touchdown_eta = m["touchdown_eta"]
+        self._touchdown_hip = (m["touchdown_hip_x"], m["touchdown_hip_z"])
+        self._swing_time = m["swing_time"]
 
     def _on_touchdown(self, t: float, q: np.ndarray) -> None:
         """Count the hop, update the learned neutral-point offset and set the

@@ -133,6 +133,23 @@ class Chain:
         )
 
 
+def hip_acceleration(state: ChainState, a: Any) -> tuple[Any, Any]:
+    """The hip's (xddot, zddot) from the chain at (q, v) and the acceleration a [m/s^2].
+
+    For the knee and hip vectors p, rotating at psidot with psiddot: the ankle's
+    acceleration plus psiddot (p_z, -p_x) - psidot^2 (p_x, p_z). ``a`` is 6 floats or 6
+    arrays of samples, like ``q`` and ``v`` of :meth:`Chain.evaluate`.
+    """
+    _, psi1d, psi2d, _ = state.rates
+    psi1dd = a[2] + a[3]
+    psi2dd = psi1dd + a[4]
+    (k_x, k_z), (h_x, h_z) = state.knee, state.hip_offset
+    return (
+        a[0] + psi1dd * k_z - psi1d * psi1d * k_x + psi2dd * h_z - psi2d * psi2d * h_x,
+        a[1] - psi1dd * k_x - psi1d * psi1d * k_z - psi2dd * h_x - psi2d * psi2d * h_z,
+    )
+
+
 class LegSensor:
     """Measures the leg from (q, v), as the robot's encoders and IMU would.
 

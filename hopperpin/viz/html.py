@@ -220,12 +220,12 @@ def scene_html(
 
     Args:
         result: The run.
-        hopper: Its robot model (default: from the results' meta).
+        hopper: Its robot model (default: the one its record names).
         fps: Frames per second of the recorded animation.
         force_scale: Contact-force arrow length per newton [m/N].
         autoplay: Start playing when the page opens.
     """
-    name = str(result.meta.get("scenario", "run"))
+    name = str(result.record.scenario or "run")
     vis = offline_visualizer(title=f"hopperpin: {name}")
     scene = HopperScene(vis, result, hopper, force_scale=force_scale)
     vis.window.overlay = legend_html(scene.legend(), title=f"hopperpin: {name}")
@@ -250,7 +250,7 @@ def export_html(
     Args:
         result: The run.
         path: The HTML file to write.
-        hopper: Its robot model (default: from the results' meta).
+        hopper: Its robot model (default: the one its record names).
         fps: Frames per second of the recorded animation.
         force_scale: Contact-force arrow length per newton [m/N].
 

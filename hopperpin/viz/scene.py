@@ -30,14 +30,13 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
 import numpy as np
 import pinocchio as pin
 
 from ..exceptions import MissingOptionalDependency
-from ..model import HopperModel, load_model
+from ..model import HopperModel
 from ..plots import TRAJECTORY_COLORS, TRAJECTORY_LABELS
 from ..results import SimResult
 from .framing import CAMERA_DISTANCE, CAMERA_ELEVATION, CAMERA_FOV, Framing
@@ -89,14 +88,6 @@ def require_meshcat() -> Any:
     except ImportError as exc:
         raise MissingOptionalDependency("meshcat", "viz") from exc
     return meshcat
-
-
-def hopper_for(result: SimResult) -> HopperModel:
-    """The model a result was computed with, if its URDF is still there, else the shipped one."""
-    urdf = result.meta.get("urdf")
-    if urdf and Path(urdf).is_file():
-        return load_model(urdf)
-    return load_model()
 
 
 @dataclass(frozen=True)
@@ -183,7 +174,7 @@ class HopperScene:
             raise ValueError("the results hold no samples")
         self.viewer = viewer
         self.result = result
-        self.hopper = hopper or hopper_for(result)
+        self.hopper = hopper or result.record.load_model()
         self.force_scale = float(force_scale)
         self.follow = follow
         model = self.hopper.model

@@ -26,7 +26,7 @@ from ..exceptions import ParameterError
 from ..model import HopperModel
 from ..results import SimResult
 from .html import legend_html
-from .scene import HopperScene, hopper_for, legend_entries, require_meshcat
+from .scene import HopperScene, legend_entries, require_meshcat
 
 
 def start_viewer_server(
@@ -179,7 +179,7 @@ def replay(
 
     Args:
         result: The run.
-        hopper: Its robot model (default: from the results' meta).
+        hopper: Its robot model (default: the one its record names).
         speed: Simulated seconds per wall-clock second.
         fps: Frame rate of the replay.
         viewer: A meshcat Visualizer to draw in; by default a new server is
@@ -195,10 +195,10 @@ def replay(
             f"speed must be a positive number, got {speed!r}", field="speed", value=speed
         )
     meshcat = require_meshcat()
-    hopper = hopper or hopper_for(result)
+    hopper = hopper or result.record.load_model()
     proc = None
     if viewer is None:
-        name = str(result.meta.get("scenario", "run"))
+        name = str(result.record.scenario or "run")
         legend = legend_html(legend_entries(hopper), title=f"hopperpin: {name}")
         proc, zmq_url, web_url = start_viewer_server(overlay=legend)
         announce(f"meshcat viewer: {web_url}")
