@@ -291,9 +291,34 @@ class CompiledBatch:
         """The memory of hopper ``index``'s controller now (empty for those without)."""
         return _memory_dict(self._batch.memory(index), self.controllers[index])
 
-    def set_stop_at_apexes(self, count: int) -> None:
-        """Stop every hopper (``completed``) once it has passed ``count`` apexes; 0: never."""
-        self._batch.set_stop_at_apexes(int(count))
+    def set_stop_at_apexes(self, count: int, index: int | None = None) -> None:
+        """Stop hopper ``index`` (every hopper: None) as ``completed`` once it has passed
+        ``count`` apexes since its reset; 0: never."""
+        self._batch.set_stop_at_apexes(int(count), -1 if index is None else int(index))
+
+    def resume(self, index: int) -> None:
+        """Let hopper ``index``, stopped at an apex (``completed``), go on from there."""
+        self._batch.resume(index)
+
+    def read_states(self) -> dict[str, np.ndarray]:
+        """Every hopper's state at once: ``q``, ``v`` (N, 6), ``forces`` (N, 4: f_x, f_z
+        heel, toe, over the last step), ``t`` (N,) and ``running`` (N,) of bool."""
+        n = len(self)
+        out = {
+            "q": np.empty((n, 6)),
+            "v": np.empty((n, 6)),
+            "forces": np.empty((n, 4)),
+            "t": np.empty(n),
+        }
+        status = np.empty(n, dtype=np.intc)
+        self._batch.read_states(out["q"], out["v"], out["forces"], out["t"], status)
+        out["running"] = status < 0
+        return out
+
+    def set_torques(self, torques: np.ndarray) -> None:
+        """The torques every hopper (all of them :class:`HeldTorque`) holds from now on,
+        shape (N, 3) [N m]."""
+        self._batch.set_torques(np.ascontiguousarray(torques, dtype=float).reshape(len(self), 3))
 
     def set_controller_params(
         self, index: int, params: ControllerParams, plan: FlightPlan | None = None

@@ -367,8 +367,50 @@ class Batch {
 
   std::vector<double> memory(std::size_t i) const { return at(i).memory(); }
 
-  void set_stop_at_apexes(long k) {
-    for (Hopper& h : hoppers_) h.stop_at_apexes = k;
+  void set_stop_at_apexes(long k, long index) {
+    if (index < 0) {
+      for (Hopper& h : hoppers_) h.stop_at_apexes = k;
+    } else {
+      at(static_cast<std::size_t>(index)).stop_at_apexes = k;
+    }
+  }
+
+  // Go on after a stop at an apex (the state as it is).
+  void resume(std::size_t i) {
+    Hopper& h = at(i);
+    if (h.stop.status == kCompleted) h.stop = StopInfo{};
+  }
+
+  // Every hopper's q, v (N x 6), contact forces (N x 4), time (N) and status (N;
+  // -1 running) into the given arrays, in one call.
+  void read_states(nb::ndarray<double, nb::shape<-1, 6>, nb::c_contig> q,
+                   nb::ndarray<double, nb::shape<-1, 6>, nb::c_contig> v,
+                   nb::ndarray<double, nb::shape<-1, 4>, nb::c_contig> forces,
+                   nb::ndarray<double, nb::ndim<1>, nb::c_contig> t,
+                   nb::ndarray<int, nb::ndim<1>, nb::c_contig> status) {
+    const std::size_t n = hoppers_.size();
+    if (q.shape(0) != n || v.shape(0) != n || forces.shape(0) != n || t.shape(0) != n ||
+        status.shape(0) != n) {
+      throw nb::value_error("read_states: every array needs one row per hopper");
+    }
+    for (std::size_t i = 0; i < n; ++i) {
+      const Hopper& h = hoppers_[i];
+      std::copy(h.state.q, h.state.q + 6, q.data() + 6 * i);
+      std::copy(h.state.v, h.state.v + 6, v.data() + 6 * i);
+      std::copy(h.state.forces, h.state.forces + 4, forces.data() + 4 * i);
+      t.data()[i] = h.t;
+      status.data()[i] = h.stop.status;
+    }
+  }
+
+  // Every HeldTorque hopper's torques from the rows of an N x 3 array.
+  void set_torques(nb::ndarray<const double, nb::shape<-1, 3>, nb::c_contig> tau) {
+    if (tau.shape(0) != hoppers_.size()) throw nb::value_error("set_torques: one row per hopper");
+    for (std::size_t i = 0; i < hoppers_.size(); ++i) {
+      auto* held = std::get_if<HeldTorque>(&hoppers_[i].controller);
+      if (held == nullptr) throw nb::type_error("a hopper's controller does not hold torques");
+      std::copy(tau.data() + 3 * i, tau.data() + 3 * i + 3, held->torque);
+    }
   }
 
   void set_controller_params(std::size_t i, const nb::dict& params, const nb::dict& plan) {
@@ -499,7 +541,10 @@ NB_MODULE(_engine, m) {
       .def("apexes", &Batch::apexes)
       .def("set_state", &Batch::set_state)
       .def("memory", &Batch::memory)
-      .def("set_stop_at_apexes", &Batch::set_stop_at_apexes)
+      .def("set_stop_at_apexes", &Batch::set_stop_at_apexes, nb::arg("count"), nb::arg("index"))
+      .def("resume", &Batch::resume)
+      .def("read_states", &Batch::read_states)
+      .def("set_torques", &Batch::set_torques)
       .def("set_controller_params", &Batch::set_controller_params)
       .def("step", &Batch::step, nb::call_guard<nb::gil_scoped_release>())
       .def("set_torque", &Batch::set_torque)
