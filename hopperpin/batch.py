@@ -20,11 +20,11 @@ from .control.base import Controller
 from .engine import CompiledBatch, default_num_threads
 from .exceptions import ParameterError
 from .model import HopperModel
-from .params import GroundParams, SimParams
+from .params import GroundParams, Push, SimParams
 from .recording import allocate_log, make_result
 from .reference import ReferenceHopper
 from .results import SimResult
-from .sim import check_engine, check_state
+from .sim import check_engine, check_pushes, check_state
 
 #: Accepted values of ``dynamics``: ``"parallel"`` runs on every core, ``"loop"`` on one
 #: thread (unless ``num_threads`` says otherwise).
@@ -41,6 +41,7 @@ class BatchSimulator:
         grounds: One GroundParams per hopper, or one for all.
         sim: Step, control period, duration and logging, shared.
         num_threads: Threads; ``None``: one per core (``"parallel"``) or one (``"loop"``).
+        pushes: Each hopper's pushes (a list per hopper); ``None``: none.
         dynamics: ``"parallel"`` (the default) or ``"loop"``.
         engine: ``"compiled"`` (the default) or ``"reference"`` (each hopper in turn,
             in Python).
@@ -58,6 +59,7 @@ class BatchSimulator:
         sim: SimParams | None = None,
         num_threads: int | None = None,
         *,
+        pushes: Sequence[Sequence[Push]] | None = None,
         dynamics: str = "parallel",
         engine: str = "compiled",
     ) -> None:
@@ -107,6 +109,16 @@ class BatchSimulator:
                     value=len(self.ground_params),
                 )
         self.n = n
+        if pushes is None:
+            self.pushes: list[tuple[Push, ...]] = [()] * n
+        else:
+            if not isinstance(pushes, (list, tuple)) or len(pushes) != n:
+                raise ParameterError(
+                    f"pushes must be a list of {n} lists of Push (one per hopper)",
+                    field="pushes",
+                    value=pushes,
+                )
+            self.pushes = [check_pushes(f"pushes[{i}]", p) for i, p in enumerate(pushes)]
         if num_threads is None:
             num_threads = default_num_threads(n) if dynamics == "parallel" else 1
         if isinstance(num_threads, bool) or not isinstance(num_threads, int) or num_threads < 1:
@@ -119,8 +131,8 @@ class BatchSimulator:
         self._compiled: CompiledBatch | None = None
         if engine == "compiled":
             self._compiled = CompiledBatch(hopper, self.params)
-            for c, g in zip(self.controllers, self.ground_params, strict=True):
-                self._compiled.add(c, g)
+            for c, g, p in zip(self.controllers, self.ground_params, self.pushes, strict=True):
+                self._compiled.add(c, g, p)
 
     def _states(self, name: str, x: np.ndarray | None) -> np.ndarray:
         if x is None:
@@ -170,7 +182,9 @@ class BatchSimulator:
         else:
             outcomes = []
             for i in range(n):
-                ref = ReferenceHopper(self.hopper, self.controllers[i], self.ground_params[i], sim)
+                ref = ReferenceHopper(
+                    self.hopper, self.controllers[i], self.ground_params[i], sim, self.pushes[i]
+                )
                 ref.reset(q0[i], v0[i])
                 view = {name: arr[i : i + 1] for name, arr in log.items()}
                 recorded = ref.run(view)
@@ -198,6 +212,7 @@ class BatchSimulator:
                     engine=self.engine,
                     wall_time=wall,
                     hops=hops,
+                    pushes=self.pushes[i],
                     events_located=located,
                     info=fields,
                     derived=derived,

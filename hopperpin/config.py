@@ -28,10 +28,23 @@ names a shipped scenario as its base and overrides some of its fields::
     q = [0.0, 0.5, 0.0, 0.5236, -1.0472, 0.5236]  # x, z, beta, theta1, theta2, theta3
     v = [0.0, 0.0, 0.0, 0.0, 0.0, 0.0]
 
+    [ground.profile]              # the ground's shape (default flat; docs/terrain.md)
+    kind = "slope"                # "flat", "slope", "steps" or "rough"
+    angle = 0.05                  # [rad], uphill in +x
+    start = 1.0                   # [m]
+
+    [[pushes]]                    # a push on the body; one table per push
+    force = [30.0, 0.0]           # f_x, f_z [N]
+    duration = 0.1                # [s]
+    phase = "flight"              # timed by a gait phase of a hop (or: start = 2.0 [s])
+    hop = 4
+
 The tables ``[ground]``, ``[controller]`` and ``[sim]`` take the fields of
 :class:`~hopperpin.params.GroundParams`, :class:`~hopperpin.params.ControllerParams`
 and :class:`~hopperpin.params.SimParams`; ``[flight_plan]`` those of
-:class:`~hopperpin.params.FlightPlan`. Since a TOML key cannot be both
+:class:`~hopperpin.params.FlightPlan`, ``[ground.profile]`` those of
+:class:`~hopperpin.params.GroundProfile` and each ``[[pushes]]`` those of
+:class:`~hopperpin.params.Push`. Since a TOML key cannot be both
 a value and a table, the controller's kind is the top-level ``controller_kind``;
 a top-level string ``controller = "hold"`` is accepted for it when the file has
 no ``[controller]`` table.
@@ -146,6 +159,18 @@ def _flatten(path: str, doc: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
             if not isinstance(value, dict):
                 raise _error(path, key, value, f"must be a table [{key}], not {type_name(value)}")
             for name, item in value.items():
+                if key == "ground" and name == "profile":
+                    # The ground's shape, [ground.profile], is a table within [ground].
+                    if not isinstance(item, dict):
+                        raise _error(
+                            path,
+                            "ground.profile",
+                            item,
+                            f"must be a table [ground.profile], not {type_name(item)}",
+                        )
+                    for leaf, x in item.items():
+                        flat[f"ground.profile.{leaf}"] = x
+                    continue
                 flat[f"{key}.{name}"] = item
         elif key in _TOP_KEYS:
             flat[key] = value
@@ -289,15 +314,10 @@ def dump_config(cfg: RunConfig) -> str:
     for table in _PARAM_TABLES:
         lines += ["", f"[{table}]"]
         obj = getattr(cfg, table)
-        written = field_kinds(type(obj))
-        for f in fields(obj):
-            if f.name not in written:
-                continue
-            value = getattr(obj, f.name)
-            if value is None:
-                lines.append(f"# {f.name} = (not set){_comment(f.metadata)}")
-                continue
-            lines.append(f"{f.name} = {_literal(value)}{_comment(f.metadata)}")
+        lines += _fields(obj, field_kinds(type(obj)))
+        if table == "ground":
+            lines += ["", "[ground.profile]  # the ground's shape (docs/terrain.md)"]
+            lines += _fields(cfg.ground.profile)
     lines += [
         "",
         "[initial]",
@@ -306,4 +326,31 @@ def dump_config(cfg: RunConfig) -> str:
         "# their rates [m/s, m/s, rad/s, rad/s, rad/s, rad/s]",
         f"v = {_literal(cfg.initial.v)}",
     ]
+    if not cfg.pushes:
+        lines += [
+            "",
+            "# Pushes on the body, one [[pushes]] table each, e.g.:",
+            "# [[pushes]]",
+            "# force = [40.0, 0.0]  # f_x, f_z [N]",
+            "# duration = 0.1  # [s]",
+            '# phase = "flight"  # or start = 2.0 [s]',
+            "# hop = 3",
+        ]
+    for push in cfg.pushes:
+        lines += ["", "[[pushes]]", *_fields(push)]
     return "\n".join(lines) + "\n"
+
+
+def _fields(obj: Any, written: Any = None) -> list[str]:
+    """``name = value`` lines for the fields of ``obj`` (those in ``written``, if given);
+    an unset optional field as a comment."""
+    lines = []
+    for f in fields(obj):
+        if written is not None and f.name not in written:
+            continue
+        value = getattr(obj, f.name)
+        if value is None:
+            lines.append(f"# {f.name} = (not set){_comment(f.metadata)}")
+            continue
+        lines.append(f"{f.name} = {_literal(value)}{_comment(f.metadata)}")
+    return lines

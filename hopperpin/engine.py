@@ -21,9 +21,10 @@ results' record says which engine ran.
 
 from __future__ import annotations
 
+import math
 import os
-from collections.abc import Callable
-from dataclasses import asdict
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, fields
 from types import ModuleType
 from typing import Any
 
@@ -35,7 +36,15 @@ from .control.passive import HeldTorque, JointHold, ZeroTorque
 from .exceptions import EngineUnavailable, ParameterError
 from .hops import HOP_DTYPE, HOP_FIELDS
 from .model import HopperModel
-from .params import INTEGRATORS, ControllerParams, FlightPlan, GroundParams, SimParams
+from .params import (
+    INTEGRATORS,
+    PUSH_PHASES,
+    ControllerParams,
+    FlightPlan,
+    GroundParams,
+    Push,
+    SimParams,
+)
 from .recording import (
     BLOWUP_SPEED,
     ENERGY_SLACK,
@@ -46,6 +55,7 @@ from .recording import (
     HopperState,
     Stop,
 )
+from .terrain import polyline
 
 _ENGINE: list[ModuleType] = []
 
@@ -153,9 +163,13 @@ class CompiledBatch:
     def __len__(self) -> int:
         return len(self.controllers)
 
-    def add(self, controller: Controller, ground: GroundParams) -> int:
-        """Add a hopper; returns its index."""
-        g = asdict(ground)
+    def add(self, controller: Controller, ground: GroundParams, pushes: Sequence[Push] = ()) -> int:
+        """Add a hopper on its ground, with its pushes; returns its index.
+
+        A hopping controller's foot switch senses this hopper's ground (its own
+        ``profile`` is not used here).
+        """
+        g = _world(ground, pushes)
         b = self._batch
         kind = type(controller)
         if kind is HoppingController:
@@ -332,6 +346,31 @@ class CompiledBatch:
             )
         plan = controller.plan if plan is None else plan
         self._batch.set_controller_params(index, asdict(params), asdict(plan))
+
+
+def _world(ground: GroundParams, pushes: Sequence[Push]) -> dict[str, Any]:
+    """The engine's description of a hopper's world: the ground law's constants, the
+    profile's polyline (hopperpin.terrain), the pushes."""
+    law = {f.name: getattr(ground, f.name) for f in fields(ground) if f.name != "profile"}
+    xs, zs = polyline(ground.profile)
+    phases = {name: code for code, name in enumerate(PUSH_PHASES)}
+    return {
+        "ground": law,
+        "xs": list(xs),
+        "zs": list(zs),
+        "pushes": [
+            {
+                "fx": p.force[0],
+                "fz": p.force[1],
+                "duration": p.duration,
+                "start": math.nan if p.start is None else p.start,
+                "phase": float(-1 if p.phase is None else phases[p.phase]),
+                "hop": float(p.hop),
+                "delay": p.delay,
+            }
+            for p in pushes
+        ],
+    }
 
 
 def _memory_dict(vector: list[float], controller: Controller) -> dict[str, float]:

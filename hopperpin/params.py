@@ -155,6 +155,111 @@ def _check_kind(obj: Any, name: str, kind: str, meta: Any, value: Any) -> Any:
     return value
 
 
+#: Kinds of ground profile (:class:`GroundProfile`).
+PROFILE_KINDS: tuple[str, ...] = ("flat", "slope", "steps", "rough")
+
+
+@dataclass(frozen=True)
+class GroundProfile:
+    """The shape of the ground the hopper meets: the undisturbed surface of eqs. (1)-(5).
+
+    * ``flat``: z = 0 everywhere (the paper's);
+    * ``slope``: z = 0 up to ``start``, then a straight slope of ``angle``;
+    * ``steps``: z = 0 up to the first step; at each (x, height) of ``steps`` the ground
+      goes up or down to that height, with a vertical face;
+    * ``rough``: from ``start`` over ``length``, a piecewise-linear height of knots every
+      ``wavelength``, each uniform in [-amplitude, amplitude] (seeded), 0 at both ends.
+
+    Beyond its ends the profile goes on as its end segments do. The contact law on it is in
+    :mod:`hopperpin.terrain` and docs/terrain.md.
+    """
+
+    kind: str = _choice("flat", PROFILE_KINDS)
+    """Which profile."""
+    angle: float = _param(0.0, "", "rad")
+    """Slope angle [rad], positive uphill in +x (``slope``); |angle| < pi/2."""
+    start: float = _param(1.0, "", "m")
+    """Where the slope or the rough ground begins [m] (``slope``, ``rough``)."""
+    steps: tuple[tuple[float, float], ...] = ()
+    """The steps, (x [m], height [m]) each, in increasing x (``steps``)."""
+    amplitude: float = _param(0.0, "", "m", minimum=0.0)
+    """Largest height of the rough ground's knots [m] (``rough``)."""
+    wavelength: float = _param(0.1, "", "m", minimum=0.0, strict=True)
+    """Distance between the rough ground's knots [m] (``rough``)."""
+    length: float = _param(50.0, "", "m", minimum=0.0, strict=True)
+    """Extent of the rough ground [m] (``rough``)."""
+    seed: int = _param(0, "", "1", minimum=0, integer=True)
+    """Seed of the rough ground's knot heights (``rough``)."""
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+        if not abs(self.angle) < 0.5 * math.pi:
+            raise _fail(self, "angle", self.angle, "must be within (-pi/2, pi/2) [rad]")
+        try:
+            steps = tuple((float(x), float(h)) for x, h in self.steps)
+        except (TypeError, ValueError):
+            raise _fail(
+                self, "steps", self.steps, "must be a list of [x, height] pairs [m]"
+            ) from None
+        for i, (x, h) in enumerate(steps):
+            if not (math.isfinite(x) and math.isfinite(h)):
+                raise _fail(self, "steps", self.steps, f"step {i + 1} is not finite")
+            if i and not x > steps[i - 1][0]:
+                raise _fail(
+                    self, "steps", self.steps, f"steps must be in increasing x (step {i + 1})"
+                )
+        if self.kind == "rough" and self.length / self.wavelength > 1e6:
+            raise _fail(self, "wavelength", self.wavelength, "makes over a million knots")
+        object.__setattr__(self, "steps", steps)
+
+
+#: The phases a push can be timed by (:class:`Push`).
+PUSH_PHASES: tuple[str, ...] = ("flight", "compression", "decompression")
+
+
+@dataclass(frozen=True)
+class Push:
+    """An external force pulse on the body, at its centre of mass.
+
+    Timed either by ``start`` (a time), or by ``phase`` and ``hop``: ``delay`` after the
+    controller enters that phase of that hop (hop k's compression and decompression are its
+    k-th stance's; its flight follows them). The force is held over the steps whose
+    evaluation time falls within [start, start + duration).
+    """
+
+    force: tuple[float, float] = (0.0, 0.0)
+    """(f_x, f_z) on the body, world frame [N]."""
+    duration: float = _param(0.1, "", "s", minimum=0.0, strict=True)
+    """How long it acts [s]."""
+    start: float | None = _param(None, "", "s", optional=True)
+    """When it starts [s]; or give ``phase`` and ``hop``."""
+    phase: str | None = field(default=None, metadata={"choices": PUSH_PHASES, "optional": True})
+    """The gait phase it starts in: flight, compression or decompression."""
+    hop: int = _param(1, "", "1", minimum=1, integer=True)
+    """Which hop's phase (from 1)."""
+    delay: float = _param(0.0, "", "s", minimum=0.0)
+    """Time after the phase begins [s]."""
+
+    def __post_init__(self) -> None:
+        validate_fields(self)
+        try:
+            force = tuple(float(x) for x in self.force)
+        except (TypeError, ValueError):
+            raise _fail(self, "force", self.force, "must be [f_x, f_z] [N]") from None
+        if len(force) != 2 or not all(math.isfinite(x) for x in force):
+            raise _fail(self, "force", self.force, "must be two finite numbers [f_x, f_z] [N]")
+        object.__setattr__(self, "force", force)
+        if self.phase is not None and self.phase not in PUSH_PHASES:
+            raise _fail(
+                self,
+                "phase",
+                self.phase,
+                "must be one of " + ", ".join(PUSH_PHASES) + did_you_mean(self.phase, PUSH_PHASES),
+            )
+        if (self.start is None) == (self.phase is None):
+            raise _fail(self, "start", self.start, "give either start (a time) or phase (and hop)")
+
+
 @dataclass(frozen=True)
 class GroundParams:
     """The soft ground of eqs. (1)-(5), Section II.B; values of Section IV."""
@@ -172,9 +277,13 @@ class GroundParams:
     """Coulomb friction coefficient mu, eq. (3). Not in the paper; 0.8 is the usual figure
     for a rubber sole on dry concrete or wood, and leaves a wide margin over the
     ``|f_x| / f_z`` of about 0.3 that a 1 m/s hop needs, so the gait is not friction-limited."""
+    profile: GroundProfile = field(default_factory=GroundProfile)
+    """The ground's shape (flat by default, the paper's)."""
 
     def __post_init__(self) -> None:
         validate_fields(self)
+        if not isinstance(self.profile, GroundProfile):
+            raise _fail(self, "profile", self.profile, "must be a GroundProfile")
 
 
 @dataclass(frozen=True)
@@ -273,6 +382,12 @@ class ControllerParams:
     early pushes the free foot down and the hip up for that time, away from eq. (22)'s
     line through the foot (at 0.5 mm it closed about 1 ms early, and with preloads of
     40-80 N eq. (22) was 5-10 cm outside the foot in every stance)."""
+    heights_from_foothold: bool = False
+    """Measure the heights the controller regulates (``apex_height``, the predicted
+    touchdown, eq. (22)'s hip height) from the last foothold, the height of the sole that
+    touched down (before the first touchdown: of the ground below the foot at the start),
+    instead of from z = 0: the variant for sloped and stepped ground. It stays blind to the
+    ground ahead, which it takes to be at the last foothold's height (docs/terrain.md)."""
 
     def __post_init__(self) -> None:
         validate_fields(self)

@@ -35,7 +35,7 @@ from .control.hopping import HoppingController
 from .derived import add_derived_channels
 from .exceptions import ParameterError
 from .model import HopperModel
-from .params import GroundParams, SimParams
+from .params import GroundParams, Push, SimParams
 from .results import CHANNELS, EVENT_DTYPE, RunRecord, SimResult
 
 #: A speed [m/s, rad/s] no motion of the hopper comes near (hopping stays under ~30); only
@@ -60,12 +60,16 @@ LOOP_CHANNELS = (
     "contact_force",
     "contact_impulse",
     "ground",
+    "contact_normal",
     "contact_mode",
     "phase",
     "spring_force",
     "spring_stiffness",
+    "push_force",
+    "push_impulse",
     "actuator_work",
     "contact_work",
+    "push_work",
 )
 
 STATUS_NAMES = ("completed", "fell", "diverged", "interrupted")
@@ -253,6 +257,7 @@ def make_result(
     engine: str,
     wall_time: float,
     hops: np.ndarray,
+    pushes: tuple[Push, ...] = (),
     events_located: int = 0,
     info: dict[str, Any] | None = None,
     derived: bool = True,
@@ -267,6 +272,7 @@ def make_result(
         controller: Its controller (its class and parameters are recorded).
         engine: ``"compiled"`` or ``"reference"``, recorded in the result.
         hops: Its hop record (:data:`hopperpin.hops.HOP_DTYPE`).
+        pushes: The pushes it met.
         info: Further :class:`~hopperpin.results.RunRecord` fields (``scenario``,
             ``config``, ``batch_index``, ``batch_size``, ``extra``).
         derived: Also compute the derived channels.
@@ -290,6 +296,7 @@ def make_result(
         steps=stop.step,
         wall_time=wall_time,
         events_located=events_located,
+        pushes=pushes,
         controller_params=controller.params if hopping else None,
         flight_plan=controller.plan if hopping else None,
         **(info or {}),

@@ -18,7 +18,7 @@ Each physics step of length dt, from the state at t_k = t_0 + k dt:
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -27,12 +27,13 @@ from . import integrators
 from .contact import ContactMode, GroundContact
 from .control.base import Controller, checked_torques, telemetry
 from .control.hopping import HoppingController
-from .control.kinematics import rotate
+from .control.kinematics import Chain, rotate
 from .control.passive import JointHold
 from .hops import HopRecorder
 from .integrators import StepState
 from .model import HopperModel
-from .params import GroundParams, SimParams
+from .params import GroundParams, Push, SimParams
+from .pushes import PushSchedule
 from .recording import (
     BLOWUP_SPEED,
     ENERGY_SLACK,
@@ -45,6 +46,7 @@ from .recording import (
     interpolate_state,
     isfinite_all,
 )
+from .terrain import Terrain
 
 
 class ReferenceHopper:
@@ -67,13 +69,27 @@ class ReferenceHopper:
     """
 
     def __init__(
-        self, hopper: HopperModel, controller: Controller, ground: GroundParams, sim: SimParams
+        self,
+        hopper: HopperModel,
+        controller: Controller,
+        ground: GroundParams,
+        sim: SimParams,
+        pushes: Sequence[Push] = (),
     ) -> None:
         self.hopper = hopper
         self.controller = controller
         self.ground_params = ground
         self.sim = sim
-        self.contact = GroundContact(ground, sim.dt)
+        self.pushes = tuple(pushes)
+        self.world = integrators.World(
+            GroundContact(ground, sim.dt),
+            Terrain(ground.profile),
+            PushSchedule(self.pushes),
+            Chain(hopper),
+        )
+        if isinstance(controller, HoppingController):
+            # Its foot switch senses this hopper's ground, as in the compiled engine.
+            controller.sensor.terrain = self.world.terrain
         self.data = hopper.create_data()
         self._points = [tuple(map(float, p)) for p in hopper.contact_points_in_foot()]
         self._knee, self._hip = hopper.knee_offset, hopper.hip_offset
@@ -107,6 +123,7 @@ class ReferenceHopper:
         self.events_located = 0
         self.hops = HopRecorder(self.hopper)
         self.apexes = []
+        self.world.pushes = PushSchedule(self.pushes)
         self.controller.reset(self.t, self.state.q, self.state.v)
         self._call_controller()
         self.state.tau = self.control[0].copy()
@@ -120,34 +137,25 @@ class ReferenceHopper:
         state = self.state if state is None else state
         tau = checked_torques(c, t, state.q, state.v)
         self.control = (tau, *telemetry(c))
+        self.world.pushes.observe_phase(t, self.control[1])
         event_value = getattr(c, "event_value", None)
         self._event_start = None if event_value is None else float(event_value(state.q, state.v))
 
-    def _advanced(self, state: StepState, h: float) -> StepState:
-        """A copy of ``state`` advanced by h with the held torques."""
+    def _advanced(self, state: StepState, t: float, h: float) -> StepState:
+        """A copy of ``state`` (at time t) advanced by h with the held torques."""
         tau, _, _, _, G = self.control
-        nxt = StepState(
-            q=state.q,
-            v=state.v,
-            a=state.a,
-            tau=state.tau,
-            forces=list(state.forces),
-            ground=list(state.ground),
-            modes=list(state.modes),
-            impulse=list(state.impulse),
-            work_actuator=state.work_actuator,
-            work_contact=state.work_contact,
-        )
+        nxt = state.copy()
         with np.errstate(over="ignore", invalid="ignore"):
             integrators.step(
                 self.sim.integrator,
                 self.hopper.model,
                 self.data,
-                self.contact,
+                self.world,
                 nxt,
                 self._points,
                 tau,
                 G,
+                t,
                 h,
             )
         return nxt
@@ -169,7 +177,7 @@ class ReferenceHopper:
             theta = (lo * g_hi - hi * g_lo) / (g_hi - g_lo)
             if not lo < theta < hi:
                 theta = 0.5 * (lo + hi)
-            trial = self._advanced(self.state, theta * dt)
+            trial = self._advanced(self.state, self.t, theta * dt)
             g = float(event_value(trial.q, trial.v))
             if g <= 0.0:
                 hi, g_hi, at_hi = theta, g, trial
@@ -185,7 +193,8 @@ class ReferenceHopper:
                 break
         self._call_controller(self.t + hi * dt, at_hi)
         self.events_located += 1
-        end = self._advanced(at_hi, (1.0 - hi) * dt) if hi < 1.0 else at_hi
+        t_event = self.t + hi * dt
+        end = self._advanced(at_hi, t_event, (1.0 - hi) * dt) if hi < 1.0 else at_hi
         self._event_start = float(event_value(end.q, end.v))
         return end
 
@@ -194,7 +203,7 @@ class ReferenceHopper:
         sim = self.sim
         if self.step_index % sim.control_decimation == 0:
             self._call_controller()
-        nxt = self._advanced(self.state, sim.dt)
+        nxt = self._advanced(self.state, self.t, sim.dt)
         g_start = self._event_start
         if g_start is not None and g_start > 0.0:
             g_end = float(self.controller.event_value(nxt.q, nxt.v))  # type: ignore[attr-defined]
@@ -211,7 +220,8 @@ class ReferenceHopper:
             nxt.forces,
             nxt.ground,
             nxt.impulse,
-            nxt.work_actuator + nxt.work_contact,
+            nxt.push_impulse,
+            nxt.work_actuator + nxt.work_contact + nxt.work_push,
             spring_force,
             float(spring_stiffness),
         )
@@ -311,6 +321,7 @@ class ReferenceHopper:
         self.events_located = 0
         self.hops = HopRecorder(self.hopper)
         self.apexes = []
+        self.world.pushes = PushSchedule(self.pushes)
         c = self.controller
         if isinstance(c, HoppingController):
             c.set_memory(state.controller)
@@ -352,12 +363,16 @@ class ReferenceHopper:
                 "contact_force": np.reshape(s.forces, (2, 2)),
                 "contact_impulse": np.reshape(s.impulse, (2, 2)),
                 "ground": np.reshape(s.ground, (2, 2)),
+                "contact_normal": np.reshape(s.normals, (2, 2)),
                 "contact_mode": s.modes,
                 "phase": phase,
                 "spring_force": spring_force,
                 "spring_stiffness": spring_stiffness,
+                "push_force": s.push_force,
+                "push_impulse": s.push_impulse,
                 "actuator_work": s.work_actuator,
                 "contact_work": s.work_contact,
+                "push_work": s.work_push,
             }
             for name in LOOP_CHANNELS:
                 log[name][0, recorded] = row[name]
@@ -410,6 +425,10 @@ class ReferenceHopper:
             "impulse": list(s.impulse),
             "work_actuator": s.work_actuator,
             "work_contact": s.work_contact,
+            "work_push": s.work_push,
+            "normals": list(s.normals),
+            "push_force": list(s.push_force),
+            "push_impulse": list(s.push_impulse),
             "phase": int(phase),
             "spring_force": list(map(float, spring_force)),
             "spring_stiffness": float(spring_stiffness),

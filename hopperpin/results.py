@@ -36,7 +36,7 @@ from .exceptions import ParameterError, ResultsFormatError
 from .files import atomic_write, json_default
 from .hops import HOP_DTYPE
 from .model import HopperModel, load_model
-from .params import ControllerParams, FlightPlan, GroundParams, SimParams
+from .params import ControllerParams, FlightPlan, GroundParams, GroundProfile, Push, SimParams
 
 #: Version of the ``.npz`` layout; bumped whenever a channel changes meaning.
 FORMAT_VERSION = 2
@@ -73,7 +73,15 @@ CHANNELS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
         (2, 2),
         "f8",
         "m",
-        "[heel, toe] x [x_g, z_g] ground displacements set by the contact law over the step",
+        "[heel, toe] x [x_g, z_g] ground displacements set by the contact law over the step,"
+        " along each point's ground tangent and normal (world x, z on flat ground)",
+    ),
+    "contact_normal": (
+        (2, 2),
+        "f8",
+        "1",
+        "[heel, toe] x [n_x, n_z] the ground's outward unit normal the law acted along over"
+        " the step ((0, 1) on flat ground)",
     ),
     "contact_mode": (
         (2,),
@@ -123,6 +131,19 @@ CHANNELS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
         "J",
         "work done by the joint torques from t0 to t (mid-step velocity)",
     ),
+    "push_force": (
+        (2,),
+        "f8",
+        "N",
+        "(f_x, f_z) of the pushes on the body's centre of mass over the step, world frame",
+    ),
+    "push_impulse": (
+        (2,),
+        "f8",
+        "N s",
+        "time integral of push_force from t0 to t, over every step",
+    ),
+    "push_work": ((), "f8", "J", "work done by the pushes from t0 to t (mid-step velocity)"),
     "contact_work": (
         (),
         "f8",
@@ -213,7 +234,7 @@ class RunRecord:
     Attributes:
         engine: ``"compiled"`` or ``"reference"``.
         sim: The simulation settings.
-        ground: The ground law's parameters.
+        ground: The ground law's parameters and the ground's shape.
         controller: The controller's class name.
         controller_params: The hopping controller's parameters (None for the others).
         flight_plan: Its flight plan (None for the others).
@@ -224,6 +245,7 @@ class RunRecord:
         steps: Physics steps taken.
         wall_time: Wall-clock time of the run [s] (a batch's: the whole batch's).
         events_located: Controller events located inside a step.
+        pushes: The external pushes on the body.
         scenario: The scenario's name, if the run came from one.
         config: The run's configuration (``RunConfig.to_dict()``), if it came from one.
         batch_index, batch_size: The hopper's place in its batch.
@@ -243,6 +265,7 @@ class RunRecord:
     events_located: int = 0
     controller_params: ControllerParams | None = None
     flight_plan: FlightPlan | None = None
+    pushes: tuple[Push, ...] = ()
     scenario: str | None = None
     config: dict[str, Any] | None = None
     batch_index: int = 0
@@ -284,7 +307,11 @@ class RunRecord:
             if unknown:
                 raise TypeError(f"unknown fields {sorted(unknown)}")
             d["sim"] = SimParams(**d["sim"])
-            d["ground"] = GroundParams(**d["ground"])
+            ground = dict(d["ground"])
+            if isinstance(ground.get("profile"), dict):
+                ground["profile"] = GroundProfile(**ground["profile"])
+            d["ground"] = GroundParams(**ground)
+            d["pushes"] = tuple(Push(**p) for p in d.get("pushes", ()))
             for key, kind in (("controller_params", ControllerParams), ("flight_plan", FlightPlan)):
                 if d.get(key) is not None:
                     d[key] = kind(**d[key])

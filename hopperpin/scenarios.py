@@ -48,6 +48,8 @@ from .params import (
     ControllerParams,
     FlightPlan,
     GroundParams,
+    GroundProfile,
+    Push,
     SimParams,
     validate_fields,
 )
@@ -124,6 +126,9 @@ class RunConfig:
         controller_kind: ``"hopping"`` (Section III), ``"hold"`` (joints held by
             the PD of eq. (21) at their initial angles) or ``"zero"`` (limp).
         model_path: URDF path; ``None`` for the shipped model.
+        pushes: External force pulses on the body (:class:`~hopperpin.params.Push`);
+            given as a list of Push or of their fields' mappings (a TOML file's
+            ``[[pushes]]`` tables).
     """
 
     name: str = "paper"
@@ -134,9 +139,11 @@ class RunConfig:
     flight_plan: FlightPlan = field(default_factory=FlightPlan)
     sim: SimParams = field(default_factory=lambda: SimParams(control_period=CONTROL_PERIOD))
     initial: InitialState = field(default_factory=InitialState)
+    pushes: tuple[Push, ...] = ()
 
     def __post_init__(self) -> None:
         validate_fields(self)
+        object.__setattr__(self, "pushes", as_pushes(self.pushes))
         path = self.model_path
         if path is None:
             return
@@ -185,6 +192,7 @@ class RunConfig:
             np.array(self.initial.v),
             ground=self.ground,
             sim=self.sim,
+            pushes=self.pushes,
             progress=progress,
             info={"scenario": self.name, "config": self.to_dict()},
         )
@@ -201,9 +209,9 @@ class RunConfig:
     def field_names(cls) -> tuple[str, ...]:
         """Every dotted field name :meth:`with_overrides` takes, in the order of the fields.
 
-        ``name``, ``controller_kind``, ``model.path``, then ``ground.*``,
-        ``controller.*``, ``flight_plan.*``, ``sim.*`` and ``initial.q``,
-        ``initial.v``.
+        ``name``, ``controller_kind``, ``model.path``, then ``ground.*`` (with the
+        ground's shape, ``ground.profile.*``), ``controller.*``, ``flight_plan.*``,
+        ``sim.*``, ``initial.q``, ``initial.v`` and ``pushes`` (the whole list).
         """
         return tuple(_FIELDS)
 
@@ -256,6 +264,16 @@ class RunConfig:
                 top[attr] = value
             else:
                 groups.setdefault(group, {})[attr] = value
+        if "ground.profile" in groups:
+            # The ground's shape is a group within ground: build it first, then the ground.
+            changes = groups.pop("ground.profile")
+            try:
+                profile = replace(self.ground.profile, **changes)
+            except ParameterError as exc:
+                raise _override_error(
+                    f"ground.profile.{exc.field}", exc.value, exc.reason or str(exc), source
+                ) from None
+            groups.setdefault("ground", {})["profile"] = profile
         for group, changes in groups.items():
             try:
                 top[group] = replace(getattr(self, group), **changes)
@@ -302,14 +320,58 @@ _FIELDS: dict[str, tuple[str | None, str]] = {
 }
 for _group, _cls in (
     ("ground", GroundParams),
+    ("ground.profile", GroundProfile),
     ("controller", ControllerParams),
     ("flight_plan", FlightPlan),
     ("sim", SimParams),
     ("initial", InitialState),
 ):
     for _f in fields(_cls):
-        _FIELDS[f"{_group}.{_f.name}"] = (_group, _f.name)
+        if _f.name != "profile":  # ground.profile is a group of its own
+            _FIELDS[f"{_group}.{_f.name}"] = (_group, _f.name)
+_FIELDS["pushes"] = (None, "pushes")
 del _group, _cls, _f
+
+
+def as_pushes(value: Any) -> tuple[Push, ...]:
+    """``value``, a list of :class:`~hopperpin.params.Push` or of mappings of their fields,
+    as a tuple of Push.
+
+    Raises:
+        ParameterError: Not a list, an entry that is neither, an unknown key or a bad
+            value; ``field`` names the entry and its field, e.g. ``pushes[1].duration``.
+    """
+
+    def fail(name: str, bad: Any, reason: str) -> ParameterError:
+        return ParameterError(
+            f"{name} = {format_value(bad)}: {reason}", field=name, value=bad, reason=reason
+        )
+
+    if isinstance(value, (Push, Mapping)) or not isinstance(value, (list, tuple)):
+        raise fail("pushes", value, f"must be a list of pushes, not {type_name(value)}")
+    known = [f.name for f in fields(Push)]
+    out = []
+    for i, item in enumerate(value):
+        name = f"pushes[{i}]"
+        if isinstance(item, Push):
+            out.append(item)
+            continue
+        if not isinstance(item, Mapping):
+            raise fail(
+                name, item, f"must be a Push or a table of its fields, not {type_name(item)}"
+            )
+        for key in item:
+            if key not in known:
+                reason = "unknown field of a push" + did_you_mean(
+                    str(key), known, listing="fields: " + ", ".join(known)
+                )
+                raise fail(f"{name}.{key}", item[key], reason)
+        try:
+            out.append(Push(**item))
+        except ParameterError as exc:
+            raise fail(f"{name}.{exc.field}", exc.value, exc.reason or str(exc)) from None
+    return tuple(out)
+
 
 #: Fields that are gone, and what to give instead.
 _RENAMED = {

@@ -16,7 +16,7 @@ the state at its end, t_k, and what acted over the step that ended there (see
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from typing import Any
 
 import numpy as np
@@ -25,7 +25,7 @@ from .control.base import Controller
 from .engine import CompiledBatch
 from .exceptions import ParameterError
 from .model import HopperModel
-from .params import GroundParams, SimParams
+from .params import GroundParams, Push, SimParams
 from .recording import allocate_log, make_result
 from .reference import ReferenceHopper
 from .results import SimResult
@@ -41,6 +41,18 @@ def check_engine(engine: str) -> str:
             f"engine must be one of {list(ENGINES)}, got {engine!r}", field="engine", value=engine
         )
     return engine
+
+
+def check_pushes(name: str, pushes: Sequence[Push]) -> tuple[Push, ...]:
+    """``pushes`` as a tuple of Push, or a ParameterError naming the bad one."""
+    if isinstance(pushes, Push) or not isinstance(pushes, (list, tuple)):
+        raise ParameterError(
+            f"{name} must be a list of Push, got {pushes!r}", field=name, value=pushes
+        )
+    for i, p in enumerate(pushes):
+        if not isinstance(p, Push):
+            raise ParameterError(f"{name}[{i}] is not a Push: {p!r}", field=name, value=p)
+    return tuple(pushes)
 
 
 def check_state(name: str, x: np.ndarray | None) -> np.ndarray:
@@ -65,6 +77,7 @@ class Simulator:
         controller: Gives the joint torques at the control period.
         ground: The ground law's parameters.
         sim: Step, control period, duration, logging, integrator, fall thresholds.
+        pushes: External force pulses on the body (:class:`~hopperpin.params.Push`).
         engine: ``"compiled"`` (the default) or ``"reference"``.
 
     Step by step (:meth:`reset`, then :meth:`step`), the state is read from ``t``,
@@ -85,6 +98,7 @@ class Simulator:
         ground: GroundParams | None = None,
         sim: SimParams | None = None,
         *,
+        pushes: Sequence[Push] = (),
         engine: str = "compiled",
     ) -> None:
         self.hopper = hopper
@@ -92,13 +106,16 @@ class Simulator:
         self.ground_params = ground or GroundParams()
         self.params = sim or SimParams()
         self.engine = check_engine(engine)
+        self.pushes = check_pushes("pushes", pushes)
         self._reference: ReferenceHopper | None = None
         self._compiled: CompiledBatch | None = None
         if engine == "reference":
-            self._reference = ReferenceHopper(hopper, controller, self.ground_params, self.params)
+            self._reference = ReferenceHopper(
+                hopper, controller, self.ground_params, self.params, self.pushes
+            )
         else:
             self._compiled = CompiledBatch(hopper, self.params)
-            self._compiled.add(controller, self.ground_params)
+            self._compiled.add(controller, self.ground_params, self.pushes)
         self._state: dict[str, Any] | None = None
 
     # ------------------------------------------------------------------ stepping
@@ -215,6 +232,7 @@ class Simulator:
             engine=self.engine,
             wall_time=wall,
             hops=hops,
+            pushes=self.pushes,
             events_located=located,
             info=info,
         )
@@ -228,11 +246,12 @@ def simulate(
     *,
     ground: GroundParams | None = None,
     sim: SimParams | None = None,
+    pushes: Sequence[Push] = (),
     engine: str = "compiled",
     progress: Callable[[float], None] | None = None,
     info: dict[str, Any] | None = None,
 ) -> SimResult:
     """Run one simulation; see :class:`Simulator`."""
-    return Simulator(hopper, controller, ground, sim, engine=engine).run(
+    return Simulator(hopper, controller, ground, sim, pushes=pushes, engine=engine).run(
         q0, v0, progress=progress, info=info
     )

@@ -9,6 +9,7 @@
 
 #include <chrono>
 #include <condition_variable>
+#include <memory>
 #include <mutex>
 #include <set>
 #include <thread>
@@ -48,11 +49,12 @@ class Fields {
     used_.insert(key);
     return d_[key];
   }
-  const nb::dict& d_;
+  nb::dict d_;  // a reference of its own: callers may pass a temporary
   const char* what_;
   std::set<std::string> used_;
 };
 
+// The ground law's constants; the profile comes separately, as its polyline.
 GroundParams ground_from(const nb::dict& d) {
   Fields f(d, "GroundParams");
   GroundParams p;
@@ -63,6 +65,36 @@ GroundParams ground_from(const nb::dict& d) {
   p.friction_coefficient = f.num("friction_coefficient");
   f.done();
   return p;
+}
+
+// The world of one hopper: {"ground": dict, "xs": [...], "zs": [...], "pushes": [dict]}.
+struct WorldSpec {
+  GroundParams ground;
+  std::shared_ptr<const Terrain> terrain;
+  std::vector<PushSpec> pushes;
+};
+
+WorldSpec world_from(const nb::dict& d) {
+  WorldSpec w;
+  w.ground = ground_from(nb::cast<nb::dict>(d["ground"]));
+  const auto xs = nb::cast<std::vector<double>>(d["xs"]);
+  const auto zs = nb::cast<std::vector<double>>(d["zs"]);
+  if (xs.size() != zs.size() || xs.size() < 2) throw nb::value_error("the profile's polyline is bad");
+  w.terrain = std::make_shared<const Terrain>(xs, zs);
+  for (nb::handle item : nb::cast<nb::list>(d["pushes"])) {
+    Fields f(nb::cast<nb::dict>(item), "Push");
+    PushSpec p;
+    p.force[0] = f.num("fx");
+    p.force[1] = f.num("fz");
+    p.duration = f.num("duration");
+    p.start = f.num("start");
+    p.phase = static_cast<int>(f.num("phase"));
+    p.hop = static_cast<long>(f.num("hop"));
+    p.delay = f.num("delay");
+    f.done();
+    w.pushes.push_back(p);
+  }
+  return w;
 }
 
 ControllerParams controller_from(const nb::dict& d) {
@@ -91,6 +123,7 @@ ControllerParams controller_from(const nb::dict& d) {
   p.zmp_split = f.num("zmp_split");
   p.support_margin = f.num("support_margin");
   p.touchdown_height = f.num("touchdown_height");
+  p.heights_from_foothold = f.flag("heights_from_foothold");
   f.done();
   return p;
 }
@@ -228,11 +261,18 @@ class Batch {
         settings_(settings_from(settings)),
         data_(robot_->model) {}
 
-  std::size_t add_hopping(const nb::dict& ground, const nb::dict& params, const nb::dict& plan) {
-    hoppers_.emplace_back(robot_.get(), ground_from(ground),
-                          HoppingController(robot_.get(), controller_from(params), plan_from(plan)),
-                          settings_);
+  std::size_t add(const nb::dict& world, Controller c) {
+    WorldSpec w = world_from(world);
+    hoppers_.emplace_back(robot_.get(), w.ground, std::move(w.terrain), std::move(w.pushes),
+                          std::move(c), settings_);
+    Hopper& h = hoppers_.back();
+    // The hopping controller's foot switch reads the hopper's own ground.
+    if (auto* hc = std::get_if<HoppingController>(&h.controller)) hc->set_terrain(h.terrain.get());
     return hoppers_.size() - 1;
+  }
+
+  std::size_t add_hopping(const nb::dict& world, const nb::dict& params, const nb::dict& plan) {
+    return add(world, HoppingController(robot_.get(), controller_from(params), plan_from(plan)));
   }
   std::size_t add_joint_hold(const nb::dict& ground, nb::object angles, double kp, double kd) {
     JointHold c;
@@ -243,14 +283,12 @@ class Batch {
       for (int i = 0; i < 3; ++i) c.angles[i] = a.at(i);
       c.fixed = true;
     }
-    hoppers_.emplace_back(robot_.get(), ground_from(ground), c, settings_);
-    return hoppers_.size() - 1;
+    return add(ground, c);
   }
   std::size_t add_held_torque(const nb::dict& ground, const std::vector<double>& torque) {
     HeldTorque c;
     for (int i = 0; i < 3; ++i) c.torque[i] = torque.at(i);
-    hoppers_.emplace_back(robot_.get(), ground_from(ground), c, settings_);
-    return hoppers_.size() - 1;
+    return add(ground, c);
   }
   // reset(t, q, v) and compute(t, q, v) -> (tau, phase, spring_force, spring_stiffness,
   // torque_velocity_jacobian or None), Python callables.
@@ -294,8 +332,7 @@ class Batch {
         for (int i = 0; i < 18; ++i) out.torque_velocity_jacobian[i / 6][i % 6] = G.at(i);
       }
     };
-    hoppers_.emplace_back(robot_.get(), ground_from(ground), std::move(c), settings_);
-    return hoppers_.size() - 1;
+    return add(ground, std::move(c));
   }
 
   std::size_t size() const { return hoppers_.size(); }
@@ -337,11 +374,16 @@ class Batch {
     double* ss = column<double>(arrays, "spring_stiffness", n, capacity, 1);
     double* aw = column<double>(arrays, "actuator_work", n, capacity, 1);
     double* cw = column<double>(arrays, "contact_work", n, capacity, 1);
+    double* cn = column<double>(arrays, "contact_normal", n, capacity, 4);
+    double* pf = column<double>(arrays, "push_force", n, capacity, 2);
+    double* pw = column<double>(arrays, "push_work", n, capacity, 1);
+    double* pi = column<double>(arrays, "push_impulse", n, capacity, 2);
     for (std::size_t i = 0; i < n; ++i) {
       const std::size_t o = i * static_cast<std::size_t>(capacity);
-      logs[i] = LogView{capacity,  t + o,      q + 6 * o,  v + 6 * o,  a + 6 * o,
-                        tau + 3 * o, cf + 4 * o, ci + 4 * o, gr + 4 * o, cm + 2 * o,
-                        ph + o,      sf + 2 * o, ss + o,     aw + o,     cw + o};
+      logs[i] = LogView{capacity,   t + o,      q + 6 * o,  v + 6 * o,  a + 6 * o,  tau + 3 * o,
+                        cf + 4 * o, ci + 4 * o, gr + 4 * o, cm + 2 * o, ph + o,     sf + 2 * o,
+                        ss + o,     aw + o,     cw + o,     cn + 4 * o, pf + 2 * o, pw + o,
+                        pi + 2 * o};
     }
     return logs;
   }
@@ -471,6 +513,10 @@ class Batch {
     d["impulse"] = std::vector<double>(s.impulse, s.impulse + 4);
     d["work_actuator"] = s.work_actuator;
     d["work_contact"] = s.work_contact;
+    d["work_push"] = s.work_push;
+    d["normals"] = std::vector<double>(s.normals, s.normals + 4);
+    d["push_force"] = std::vector<double>(s.push_force, s.push_force + 2);
+    d["push_impulse"] = std::vector<double>(s.push_impulse, s.push_impulse + 2);
     d["phase"] = h.control.phase;
     d["spring_force"] = std::vector<double>(h.control.spring_force, h.control.spring_force + 2);
     d["spring_stiffness"] = h.control.spring_stiffness;

@@ -24,8 +24,15 @@ bool all_finite(const double* x, int n) {
 
 }  // namespace
 
-Hopper::Hopper(const Robot* r, const GroundParams& ground, Controller c, const Settings& s)
-    : robot(r), contact(ground, s.dt), controller(std::move(c)), settings(s) {}
+Hopper::Hopper(const Robot* r, const GroundParams& ground, std::shared_ptr<const Terrain> shape,
+               std::vector<PushSpec> push_list, Controller c, const Settings& s)
+    : robot(r),
+      contact(ground, s.dt),
+      terrain(std::move(shape)),
+      push_specs(std::move(push_list)),
+      pushes(push_specs),
+      controller(std::move(c)),
+      settings(s) {}
 
 void Hopper::reset(const double q0[6], const double v0[6], double start, pinocchio::Data& data) {
   state = StepState{};
@@ -50,6 +57,7 @@ void Hopper::reset(const double q0[6], const double v0[6], double start, pinocch
   events_located = 0;
   hops = HopRecorder(robot, kLoadFraction);
   apexes.clear();
+  pushes = PushSchedule(push_specs);
   call_controller(data, t, state);
   std::copy(control.tau, control.tau + 3, state.tau);
   observe(nullptr, nullptr);
@@ -94,6 +102,7 @@ void Hopper::set_state(const SavedState& saved, pinocchio::Data& data) {
   events_located = 0;
   hops = HopRecorder(robot, kLoadFraction);
   apexes.clear();
+  pushes = PushSchedule(push_specs);
   restore_memory(saved.memory);
   call_controller(data, t, state);
   std::copy(control.tau, control.tau + 3, state.tau);
@@ -141,6 +150,7 @@ void Hopper::call_controller(pinocchio::Data& data, double at, const StepState& 
              },
              controller);
   event_start_ = control.event_value;
+  pushes.observe_phase(at, control.phase);
 }
 
 double Hopper::event_value(const StepState& st) {
@@ -152,10 +162,12 @@ double Hopper::event_value(const StepState& st) {
                     controller);
 }
 
-StepState Hopper::advanced(const StepState& from, double h, pinocchio::Data& data) const {
+StepState Hopper::advanced(const StepState& from, double t_from, double h,
+                           pinocchio::Data& data) const {
   StepState next = from;
-  hopperpin::step(settings.integrator, *robot, data, contact, next, control.tau,
-                  control.torque_velocity_jacobian, h);
+  const World world{&contact, terrain.get(), &pushes};
+  hopperpin::step(settings.integrator, *robot, data, world, next, control.tau,
+                  control.torque_velocity_jacobian, t_from, h);
   return next;
 }
 
@@ -168,7 +180,7 @@ StepState Hopper::split_at_event(double g_start, double g_end, const StepState& 
   for (long it = 0; it < settings.event_iterations; ++it) {
     double theta = (lo * g_hi - hi * g_lo) / (g_hi - g_lo);
     if (!(lo < theta && theta < hi)) theta = 0.5 * (lo + hi);
-    StepState trial = advanced(state, theta * dt, data);
+    StepState trial = advanced(state, t, theta * dt, data);
     const double g = event_value(trial);
     if (g <= 0.0) {
       hi = theta;
@@ -186,7 +198,8 @@ StepState Hopper::split_at_event(double g_start, double g_end, const StepState& 
   }
   call_controller(data, t + hi * dt, at_hi);
   events_located += 1;
-  StepState end = hi < 1.0 ? advanced(at_hi, (1.0 - hi) * dt, data) : at_hi;
+  const double t_event = t + hi * dt;
+  StepState end = hi < 1.0 ? advanced(at_hi, t_event, (1.0 - hi) * dt, data) : at_hi;
   event_start_ = event_value(end);
   return end;
 }
@@ -194,7 +207,7 @@ StepState Hopper::split_at_event(double g_start, double g_end, const StepState& 
 bool Hopper::step(pinocchio::Data& data) {
   const Settings& s = settings;
   if (step_index % s.control_decimation == 0) call_controller(data, t, state);
-  StepState next = advanced(state, s.dt, data);
+  StepState next = advanced(state, t, s.dt, data);
   if (control.has_event && event_start_ > 0.0) {
     const double g_end = event_value(next);
     if (g_end <= 0.0) {
@@ -208,7 +221,8 @@ bool Hopper::step(pinocchio::Data& data) {
   const bool finite = all_finite(next.q, 6) && all_finite(next.v, 6) && all_finite(next.a, 6) &&
                       all_finite(next.tau, 3) && all_finite(next.forces, 4) &&
                       all_finite(next.ground, 4) && all_finite(next.impulse, 4) &&
-                      std::isfinite(next.work_actuator + next.work_contact) &&
+                      all_finite(next.push_impulse, 2) &&
+                      std::isfinite(next.work_actuator + next.work_contact + next.work_push) &&
                       all_finite(control.spring_force, 2) &&
                       std::isfinite(control.spring_stiffness);
   if (!finite) {
@@ -301,6 +315,12 @@ void Hopper::record(const LogView* view) {
   log.spring_stiffness[k] = control.spring_stiffness;
   log.actuator_work[k] = st.work_actuator;
   log.contact_work[k] = st.work_contact;
+  std::copy(st.normals, st.normals + 4, log.contact_normal + 4 * k);
+  log.push_force[2 * k] = st.push_force[0];
+  log.push_force[2 * k + 1] = st.push_force[1];
+  log.push_work[k] = st.work_push;
+  log.push_impulse[2 * k] = st.push_impulse[0];
+  log.push_impulse[2 * k + 1] = st.push_impulse[1];
   recorded = k + 1;
   last_recorded_step_ = step_index;
 }

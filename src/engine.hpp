@@ -11,6 +11,7 @@
 #include <exception>
 #include <functional>
 #include <initializer_list>
+#include <memory>
 #include <variant>
 #include <vector>
 
@@ -21,6 +22,8 @@
 #include "hops.hpp"
 #include "integrators.hpp"
 #include "passive.hpp"
+#include "pushes.hpp"
+#include "terrain.hpp"
 #include "robot.hpp"
 
 namespace hopperpin {
@@ -115,12 +118,16 @@ struct LogView {
   double* spring_stiffness = nullptr;
   double* actuator_work = nullptr;
   double* contact_work = nullptr;
+  double* contact_normal = nullptr;  // (capacity, 4)
+  double* push_force = nullptr;      // (capacity, 2)
+  double* push_work = nullptr;
+  double* push_impulse = nullptr;    // (capacity, 2)
 };
 
 class Hopper {
  public:
-  Hopper(const Robot* robot, const GroundParams& ground, Controller controller,
-         const Settings& settings);
+  Hopper(const Robot* robot, const GroundParams& ground, std::shared_ptr<const Terrain> terrain,
+         std::vector<PushSpec> pushes, Controller controller, const Settings& settings);
 
   // Starts from (q0, v0) at t0 with the ground at rest; the controller is reset
   // and called once, so that sample 0 holds its output at t0.
@@ -143,6 +150,9 @@ class Hopper {
 
   const Robot* robot;
   GroundContact contact;
+  std::shared_ptr<const Terrain> terrain;  // shared with the controller's foot switch
+  std::vector<PushSpec> push_specs;
+  PushSchedule pushes;
   Controller controller;
   Settings settings;
   StepState state;
@@ -161,7 +171,7 @@ class Hopper {
 
  private:
   void call_controller(pinocchio::Data& data, double at, const StepState& st);
-  StepState advanced(const StepState& from, double h, pinocchio::Data& data) const;
+  StepState advanced(const StepState& from, double t_from, double h, pinocchio::Data& data) const;
   double event_value(const StepState& st);
   StepState split_at_event(double g_start, double g_end, const StepState& full,
                            pinocchio::Data& data);

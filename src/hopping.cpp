@@ -41,6 +41,13 @@ void HoppingController::reset(double t, const double* q, const double* v) {
   m.last_time = t;
   m.touchdown_x = 0.0;
   m.last_mean_speed = std::numeric_limits<double>::quiet_NaN();
+  m.foothold_z = 0.0;
+  if (p_.heights_from_foothold) {
+    // Until the first touchdown: the ground below the lower sole at the start.
+    s_.update(*r_, q, v, terrain_);
+    const int lower = s_.sole_heights[0] <= s_.sole_heights[1] ? 0 : 1;
+    m.foothold_z = s_.sole_z[lower] - s_.sole_heights[lower];
+  }
   start_flight(t, q, v);
 }
 
@@ -49,8 +56,11 @@ void HoppingController::on_touchdown(double t, const double* q) {
   const double x_hip = q[0] + s_.leg[0];
   m.stance_impulse = 0.0;
   const double weight = r_->total_mass * r_->gravity;
+  if (p_.heights_from_foothold) {
+    m.foothold_z = s_.sole_z[s_.sole_heights[0] <= s_.sole_heights[1] ? 0 : 1];
+  }
   if (m.hops == 0) {
-    const double z_hip = q[1] + s_.leg[1];
+    const double z_hip = q[1] + s_.leg[1] - m.foothold_z;
     const double v_td = s_.com_velocity[1];
     const double v_lo = std::sqrt(2.0 * r_->gravity * std::max(0.0, p_.apex_height - z_hip));
     m.impulse_target = r_->total_mass * (v_lo - v_td) + weight * p_.stance_duration_guess;
@@ -68,7 +78,7 @@ void HoppingController::on_touchdown(double t, const double* q) {
 
 void HoppingController::start_flight(double t, const double* q, const double* v) {
   HoppingMemory& m = memory;
-  s_.update(*r_, q, v);
+  s_.update(*r_, q, v, terrain_);
   m.flight_start = t;
   m.angle0 = std::atan2(s_.leg[0], s_.leg[1]);
   m.length0 = length(s_.leg[0], s_.leg[1]);
@@ -80,7 +90,8 @@ void HoppingController::start_flight(double t, const double* q, const double* v)
   m.hip_offset[1] = q[1] + s_.leg[1] - m.com0[1];
   const double L0 = p_.leg_rest_length;
   const double x_f = clipped_placement(m.com_velocity0[0]);
-  const double z_td = r_->sole_depth + std::sqrt(L0 * L0 - x_f * x_f) - m.hip_offset[1];
+  double z_td = r_->sole_depth + std::sqrt(L0 * L0 - x_f * x_f) - m.hip_offset[1];
+  z_td += m.foothold_z;
   const double zc = m.com0[1], zd = m.com_velocity0[1];
   const double g = r_->gravity;
   const double disc = zd * zd + 2.0 * g * (zc - z_td);
@@ -194,7 +205,7 @@ double HoppingController::thrust_stiffness(const double* q) const {
   if (!p_.height_control) return p_.decompression_stiffness;
   const double delta = p_.leg_rest_length - length(s_.leg[0], s_.leg[1]);
   if (delta <= 1e-6) return p_.decompression_stiffness;
-  const double z_hip = q[1] + s_.leg[1];
+  const double z_hip = q[1] + s_.leg[1] - memory.foothold_z;
   const double lift =
       r_->total_mass * r_->gravity * (p_.apex_height - z_hip) - p_.spring_preload * delta;
   const double K = 2.0 * lift / (delta * delta);
@@ -243,7 +254,7 @@ void HoppingController::stance_torque(double t, const double* q, const double* v
     lower = std::min(lower, 0.0);
     const bool bounded = !(lower <= tau3 && tau3 <= upper);
     tau3 = std::min(std::max(tau3, lower), upper);
-    const double z_hip = q[1] + s_.leg[1];
+    const double z_hip = q[1] + s_.leg[1] - memory.foothold_z;
     const double offset = x_t + (f_z > 0.0 ? w * tau3 / f_z : 0.0);
     const double F_x = f_z * (s_.leg[0] - offset) / z_hip;
     out.tau[0] = J[0][0] * F_x + J[1][0] * f_z + tau3;
@@ -276,14 +287,14 @@ double HoppingController::current_event_value() const {
 }
 
 double HoppingController::event_value(const double* q, const double* v) {
-  s_.update(*r_, q, v);
+  s_.update(*r_, q, v, terrain_);
   return current_event_value();
 }
 
 void HoppingController::compute(double t, const double* q, const double* v,
                                 pinocchio::Data& data, ControlOutput& out) {
   HoppingMemory& m = memory;
-  s_.update(*r_, q, v);
+  s_.update(*r_, q, v, terrain_);
   if (m.phase == kFlight) {
     if (!m.armed && std::min(s_.sole_heights[0], s_.sole_heights[1]) > plan_.rearm_height) {
       m.armed = true;

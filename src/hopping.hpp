@@ -14,6 +14,7 @@
 #include <pinocchio/multibody/data.hpp>
 
 #include "kinematics.hpp"
+#include "terrain.hpp"
 #include "robot.hpp"
 
 namespace hopperpin {
@@ -29,6 +30,7 @@ struct ControllerParams {
   double stance_duration_guess, apex_height, minimum_decompression_stiffness;
   bool height_control, flight_feedforward, zmp_control;
   double zmp_heel_target, zmp_toe_target, zmp_split, support_margin, touchdown_height;
+  bool heights_from_foothold;
 };
 
 struct FlightPlan {
@@ -75,6 +77,7 @@ struct HoppingMemory {
   double touchdown_eta = 0.0;
   double touchdown_hip[2] = {0.0, 0.0};
   double swing_time = 0.0;
+  double foothold_z = 0.0;  // the last foothold's height (heights_from_foothold)
 };
 
 // The memory as a vector in the order of hopperpin.control.hopping.MEMORY_FIELDS.
@@ -84,9 +87,10 @@ inline std::vector<double> memory_vector(const HoppingMemory& m) {
           m.decompression_stiffness, m.placement_offset, m.stance_impulse, m.impulse_target,
           m.last_time, m.flight_start, m.angle0, m.length0, m.com0[0], m.com0[1],
           m.com_velocity0[0], m.com_velocity0[1], m.hip_offset[0], m.hip_offset[1],
-          m.touchdown_eta, m.touchdown_hip[0], m.touchdown_hip[1], m.swing_time};
+          m.touchdown_eta, m.touchdown_hip[0], m.touchdown_hip[1], m.swing_time,
+          m.foothold_z};
 }
-constexpr std::size_t kMemoryFields = 25;
+constexpr std::size_t kMemoryFields = 26;
 
 inline void set_memory_vector(HoppingMemory& m, const std::vector<double>& x) {
   if (x.size() != kMemoryFields) return;
@@ -115,6 +119,7 @@ inline void set_memory_vector(HoppingMemory& m, const std::vector<double>& x) {
   m.touchdown_hip[0] = x[22];
   m.touchdown_hip[1] = x[23];
   m.swing_time = x[24];
+  m.foothold_z = x[25];
 }
 
 class HoppingController {
@@ -132,6 +137,8 @@ class HoppingController {
 
   HoppingMemory memory;
   ControllerParams& params() { return p_; }
+  // The ground the foot switch senses (null: flat, z = 0).
+  void set_terrain(const Terrain* terrain) { terrain_ = terrain; }
   // New gains and plan from now on; the memory is kept.
   void set_params(const ControllerParams& p, const FlightPlan& plan) {
     p_ = p;
@@ -155,6 +162,7 @@ class HoppingController {
   double current_event_value() const;
 
   const Robot* r_;
+  const Terrain* terrain_ = nullptr;
   ControllerParams p_;
   FlightPlan plan_;
   LegSensor s_;

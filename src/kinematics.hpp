@@ -9,6 +9,7 @@
 #include <cmath>
 
 #include "robot.hpp"
+#include "terrain.hpp"
 
 namespace hopperpin {
 
@@ -24,6 +25,7 @@ struct ChainState {
   Point2 soles[2];
   double psi1d = 0.0, psi2d = 0.0;
   Point2 com, com_velocity;
+  Point2 body_centre;  // the body's centre of mass, from the ankle (with the com)
 };
 
 inline ChainState evaluate_chain(const Robot& r, const double* q, const double* v, bool with_com) {
@@ -60,6 +62,7 @@ inline ChainState evaluate_chain(const Robot& r, const double* q, const double* 
   const Point2 g3 = rotate(r.link_com[3], c3, s3);
   const double r2x = k.x + g2.x, r2z = k.z + g2.z;
   const double r3x = leg_x + g3.x, r3z = leg_z + g3.z;
+  s.body_centre = {r3x, r3z};
   const double px = m0 * r0.x + m1 * r1.x + m2 * r2x + m3 * r3x;
   const double pz = m0 * r0.z + m1 * r1.z + m2 * r2z + m3 * r3z;
   const double v0x = betad * r0.z, v0z = -betad * r0.x;
@@ -89,10 +92,13 @@ struct LegSensor {
   double hip_velocity[2] = {0.0, 0.0};  // [m/s]
   double jacobian[2][2] = {{0.0, 0.0}, {0.0, 0.0}};
   double sole_heights[2] = {0.0, 0.0};
+  double sole_z[2] = {0.0, 0.0};  // world z of the soles [m]
   double com[2] = {0.0, 0.0};
   double com_velocity[2] = {0.0, 0.0};
 
-  void update(const Robot& r, const double* q, const double* v) {
+  // terrain: the ground the foot switch senses (sole heights are the soles'
+  // signed distances to it); null: flat, z = 0.
+  void update(const Robot& r, const double* q, const double* v, const Terrain* terrain) {
     const ChainState s = evaluate_chain(r, q, v, true);
     leg[0] = s.leg.x;
     leg[1] = s.leg.z;
@@ -102,9 +108,12 @@ struct LegSensor {
     jacobian[1][0] = -s.leg.x;
     jacobian[0][1] = s.hip_offset.z;
     jacobian[1][1] = -s.hip_offset.x;
-    const double z = q[1];
-    sole_heights[0] = z + s.soles[0].z;
-    sole_heights[1] = z + s.soles[1].z;
+    const double x = q[0], z = q[1];
+    for (int i = 0; i < 2; ++i) {
+      sole_z[i] = z + s.soles[i].z;
+      sole_heights[i] = terrain == nullptr ? z + s.soles[i].z
+                                           : terrain->locate(x + s.soles[i].x, z + s.soles[i].z).distance;
+    }
     com[0] = s.com.x;
     com[1] = s.com.z;
     com_velocity[0] = s.com_velocity.x;

@@ -11,7 +11,7 @@ import pytest
 
 from hopperpin import ConfigError, ParameterError, StiffnessWarning, cli
 from hopperpin.config import load_config
-from hopperpin.params import ControllerParams, FlightPlan, GroundParams, SimParams
+from hopperpin.params import ControllerParams, FlightPlan, GroundParams, GroundProfile, SimParams
 from hopperpin.scenarios import InitialState, RunConfig, get_scenario
 
 BARE = ("--no-figures", "--no-animation", "--quiet")
@@ -29,13 +29,14 @@ def test_every_field_has_a_dotted_name() -> None:
     expected = ["name", "controller_kind", "model.path"]
     for group, cls in (
         ("ground", GroundParams),
+        ("ground.profile", GroundProfile),
         ("controller", ControllerParams),
         ("flight_plan", FlightPlan),
         ("sim", SimParams),
         ("initial", InitialState),
     ):
-        expected += [f"{group}.{f.name}" for f in dataclasses.fields(cls)]
-    assert list(RunConfig.field_names()) == expected
+        expected += [f"{group}.{f.name}" for f in dataclasses.fields(cls) if f.name != "profile"]
+    assert list(RunConfig.field_names()) == [*expected, "pushes"]
 
 
 def test_overrides_set_fields_in_every_group(tmp_path: Path) -> None:

@@ -31,7 +31,8 @@ import numpy as np
 from ..dynamics import flight_joint_torques
 from ..exceptions import ParameterError
 from ..model import HopperModel
-from ..params import ControllerParams, FlightPlan
+from ..params import ControllerParams, FlightPlan, GroundProfile
+from ..terrain import Terrain
 from .base import Phase
 from .kinematics import LegSensor, leg_inverse_kinematics
 
@@ -67,6 +68,7 @@ MEMORY_FIELDS: tuple[str, ...] = (
     "touchdown_hip_x",
     "touchdown_hip_z",
     "swing_time",
+    "foothold_z",
 )
 #: The memory's times [s] and world x positions [m]: a state shifted in time or along the
 #: ground shifts these with it (the rest is invariant).
@@ -96,6 +98,9 @@ class HoppingController:
         hopper: The robot model (lengths read from it).
         params: Gains, spring stiffnesses, desired speed and foot placement.
         plan: Shape of the flight trajectory.
+        profile: The ground its foot switch senses (:class:`~hopperpin.params.GroundProfile`;
+            ``None``: flat). It senses contact only: the controller is blind to the ground
+            ahead. The compiled engine gives it the ground of the hopper it runs.
     """
 
     def __init__(
@@ -103,11 +108,13 @@ class HoppingController:
         hopper: HopperModel,
         params: ControllerParams | None = None,
         plan: FlightPlan | None = None,
+        profile: GroundProfile | None = None,
     ) -> None:
         self.hopper = hopper
         self.params = params or ControllerParams()
         self.plan = plan or FlightPlan()
-        self.sensor = LegSensor(hopper)
+        self.profile = profile
+        self.sensor = LegSensor(hopper, None if profile is None else Terrain(profile))
         self.l1 = hopper.shank_length
         self.l2 = hopper.thigh_length
         self.sole = hopper.sole_depth
@@ -139,6 +146,13 @@ class HoppingController:
         self._last_time = t
         self._touchdown_x = 0.0
         self.last_mean_speed = math.nan
+        self._foothold_z = 0.0
+        if self.params.heights_from_foothold:
+            # Until the first touchdown: the ground below the lower sole at the start.
+            s = self.sensor
+            s.update(q, v)
+            lower = 0 if s.sole_heights[0] <= s.sole_heights[1] else 1
+            self._foothold_z = s.sole_z[lower] - s.sole_heights[lower]
         self._start_flight(t, q, v)
 
     def memory(self) -> dict[str, float]:
@@ -169,6 +183,7 @@ class HoppingController:
             "touchdown_hip_x": self._touchdown_hip[0],
             "touchdown_hip_z": self._touchdown_hip[1],
             "swing_time": self._swing_time,
+            "foothold_z": self._foothold_z,
         }
 
     def set_memory(self, memory: dict[str, float]) -> None:
@@ -200,6 +215,7 @@ class HoppingController:
         self._touchdown_eta = m["touchdown_eta"]
         self._touchdown_hip = (m["touchdown_hip_x"], m["touchdown_hip_z"])
         self._swing_time = m["swing_time"]
+        self._foothold_z = m["foothold_z"]
 
     def _on_touchdown(self, t: float, q: np.ndarray) -> None:
         """Count the hop, update the learned neutral-point offset and set the
@@ -212,11 +228,14 @@ class HoppingController:
         round, m (v_lo - v_td) + W T_s, with v_lo the lift-off speed that reaches
         ``apex_height`` from the hip's height now.
         """
-        p = self.params
-        x_hip = q[0] + self.sensor.leg[0]
+        p, s = self.params, self.sensor
+        x_hip = q[0] + s.leg[0]
         self._stance_impulse = 0.0
+        if p.heights_from_foothold:
+            touching = 0 if s.sole_heights[0] <= s.sole_heights[1] else 1
+            self._foothold_z = s.sole_z[touching]
         if self.hops == 0:
-            z_hip = q[1] + self.sensor.leg[1]
+            z_hip = q[1] + s.leg[1] - self._foothold_z
             v_td = self.sensor.com_velocity[1]
             v_lo = math.sqrt(2.0 * self.g * max(0.0, p.apex_height - z_hip))
             self._impulse_target = (
@@ -251,6 +270,7 @@ class HoppingController:
         L0 = self.params.leg_rest_length
         x_f = self._clipped_placement(self._com_velocity0[0])
         z_td = self.sole + math.sqrt(L0 * L0 - x_f * x_f) - self._hip_offset[1]
+        z_td += self._foothold_z
         zc, zd = self._com0[1], self._com_velocity0[1]
         disc = zd * zd + 2.0 * self.g * (zc - z_td)
         t_flight = (zd + math.sqrt(disc)) / self.g if disc > 0.0 else 0.0
@@ -400,7 +420,7 @@ class HoppingController:
         delta = p.leg_rest_length - _length(s.leg[0], s.leg[1])
         if delta <= 1e-6:
             return p.decompression_stiffness
-        z_hip = q[1] + s.leg[1]
+        z_hip = q[1] + s.leg[1] - self._foothold_z
         lift = self.hopper.total_mass * self.g * (p.apex_height - z_hip) - p.spring_preload * delta
         K = 2.0 * lift / (delta * delta)
         return min(max(K, p.minimum_decompression_stiffness), p.decompression_stiffness)
@@ -475,7 +495,7 @@ class HoppingController:
             upper, lower = max(upper, 0.0), min(lower, 0.0)
             bounded = not lower <= tau3 <= upper
             tau3 = min(max(tau3, lower), upper)
-            z_hip = q[1] + s.leg[1]
+            z_hip = q[1] + s.leg[1] - self._foothold_z
             # eq. (22) backwards: the force on the hip points from the ground
             # point p (world x = ankle x + offset) to the hip.
             offset = x_t + (w * tau3 / f_z if f_z > 0.0 else 0.0)

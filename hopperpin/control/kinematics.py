@@ -25,6 +25,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..model import HopperModel
+from ..terrain import Terrain
 
 
 def rotate(a: Any, c: Any, cos_psi: Any, sin_psi: Any) -> tuple[Any, Any]:
@@ -165,10 +166,15 @@ class LegSensor:
 
     Args:
         hopper: The robot model.
+        terrain: The ground the foot switch senses: the sole heights are the soles' signed
+            distances to it (:meth:`hopperpin.terrain.Terrain.locate`); ``None``: flat,
+            z = 0. A foot switch senses contact, not the ground ahead: the controller stays
+            blind to the terrain it has not touched.
     """
 
-    def __init__(self, hopper: HopperModel) -> None:
+    def __init__(self, hopper: HopperModel, terrain: Terrain | None = None) -> None:
         self.chain = Chain(hopper)
+        self.terrain = terrain
         self.leg = np.zeros(2)
         self.hip_velocity = np.zeros(2)
         self.jacobian = np.zeros((2, 2))
@@ -186,8 +192,13 @@ class LegSensor:
         J = self.jacobian
         J[0, 0], J[1, 0] = leg_z, -leg_x
         J[0, 1], J[1, 1] = h_z, -h_x
-        z = float(q[1])
-        self.sole_heights = (z + s.soles[0][1], z + s.soles[1][1])
+        x, z = float(q[0]), float(q[1])
+        self.sole_z = (z + s.soles[0][1], z + s.soles[1][1])
+        if self.terrain is None:
+            self.sole_heights = (z + s.soles[0][1], z + s.soles[1][1])
+        else:
+            locate = self.terrain.locate
+            self.sole_heights = tuple(locate(x + px, z + pz).distance for px, pz in s.soles)
         self.com = s.com
         self.com_velocity = s.com_velocity
         self.com_velocity_x = s.com_velocity[0]
