@@ -270,6 +270,7 @@ def test_logged_forces_and_pushes_are_newtons_law_step_by_step(hopper, world) ->
     assert np.any(result.contact_normal[:, :, 0] != 0.0) or "pushes" in world
     dt, m, g = cfg.sim.dt, hopper.total_mass, hopper.gravity
     p, A, drift = _centroidal(hopper, result)
+    np.testing.assert_allclose(p, m * result.com_velocity, rtol=0, atol=1e-12)
     whole = result.phase[1:] == result.phase[:-1]  # steps not split by an event
     assert 0 < np.count_nonzero(~whole) <= 3 * len(result.hops) + 3
     force = result.contact_force[1:].sum(axis=1) + result.push_force[1:] + [0.0, -m * g]
