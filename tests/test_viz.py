@@ -416,3 +416,28 @@ def test_replay_keeps_the_viewer_open_until_ctrl_c(
     )
     assert naps[-1] == 0.5
     assert any("Ctrl-C" in m for m in messages)
+
+
+def test_a_scene_extended_with_a_longer_run_shows_its_samples(paper_result: SimResult) -> None:
+    """A live view: the scene made on the first samples of a run takes the whole run
+    later; the trails and framing are the new samples', and the ground is drawn again
+    under the ground covered since (the paper's run goes 1.6 m in 2.3 s)."""
+    first = SimResult(
+        status=paper_result.status,
+        message=paper_result.message,
+        arrays={k: v[:20] for k, v in paper_result.arrays.items()},
+        record=paper_result.record,
+    )
+    scene = viz.HopperScene(viz.offline_visualizer(), first)
+    drawn = scene._ground
+    scene.extend(first)
+    assert scene._ground == drawn  # nothing new to cover
+    scene.extend(paper_result)
+    last = len(paper_result) - 1
+    samples, xyz = scene.trail("hip", last)
+    assert samples[-1] == last
+    assert xyz[0, -1] == paper_result.hip[last, 0]
+    assert scene._ground[1] > drawn[1]
+    scene.show(last)
+    with pytest.raises(ValueError):
+        scene.extend(replace(first, arrays={k: v[:0] for k, v in first.arrays.items()}))

@@ -208,7 +208,6 @@ class HopperScene:
         import meshcat.geometry as mg
 
         vis = self.viewer
-        r = self.result
         for name in ("/Grid", "/Axes"):
             vis[name].set_property("visible", False)
         vis["/Background"].set_property("top_color", [0.97, 0.97, 1.0])
@@ -225,23 +224,7 @@ class HopperScene:
             ],
         )
 
-        # Ground and ticks.
-        xs = np.concatenate([r.hip[:, 0], r.ankle[:, 0]])
-        xs = xs[np.isfinite(xs)]
-        x_lo = math.floor(float(xs.min()) if xs.size else 0.0) - 3.0
-        x_hi = math.ceil(float(xs.max()) if xs.size else 0.0) + 3.0
-        ground = vis[f"{SCENE_ROOT}/ground"]
-        ground.set_object(
-            mg.Box([x_hi - x_lo, 0.8, 0.02]), mg.MeshLambertMaterial(color=_GROUND_COLOR)
-        )
-        ground.set_transform(_translation(0.5 * (x_lo + x_hi), 0.0, -0.0101))
-        ticks = np.arange(x_lo, x_hi + 1e-9, 0.5)[:400]
-        tick_geometry = mg.Box([0.012, 0.8, 0.002])
-        tick_material = mg.MeshLambertMaterial(color=_TICK_COLOR)
-        for i, x in enumerate(ticks):
-            node = vis[f"{SCENE_ROOT}/ticks/{i}"]
-            node.set_object(tick_geometry, tick_material)
-            node.set_transform(_translation(float(x), 0.0, 0.0))
+        self._draw_ground()
 
         # Contact-force arrows: a unit shaft along the node's y axis, stretched to the
         # force, and a head of fixed size on its tip.
@@ -262,6 +245,52 @@ class HopperScene:
             mg.Sphere(ZMP_RADIUS), mg.MeshLambertMaterial(color=_color(ZMP_COLOR))
         )
         self.show(0)
+
+    def _ground_span(self) -> tuple[float, float]:
+        """The ground's extent: the run's hip and ankle x range, 3 m more each side [m]."""
+        r = self.result
+        xs = np.concatenate([r.hip[:, 0], r.ankle[:, 0]])
+        xs = xs[np.isfinite(xs)]
+        x_lo = math.floor(float(xs.min()) if xs.size else 0.0) - 3.0
+        x_hi = math.ceil(float(xs.max()) if xs.size else 0.0) + 3.0
+        return x_lo, x_hi
+
+    def _draw_ground(self) -> None:
+        """The ground and its ticks under the whole run."""
+        import meshcat.geometry as mg
+
+        vis = self.viewer
+        x_lo, x_hi = self._ground = self._ground_span()
+        ground = vis[f"{SCENE_ROOT}/ground"]
+        ground.set_object(
+            mg.Box([x_hi - x_lo, 0.8, 0.02]), mg.MeshLambertMaterial(color=_GROUND_COLOR)
+        )
+        ground.set_transform(_translation(0.5 * (x_lo + x_hi), 0.0, -0.0101))
+        ticks = np.arange(x_lo, x_hi + 1e-9, 0.5)[:400]
+        tick_geometry = mg.Box([0.012, 0.8, 0.002])
+        tick_material = mg.MeshLambertMaterial(color=_TICK_COLOR)
+        for i, x in enumerate(ticks):
+            node = vis[f"{SCENE_ROOT}/ticks/{i}"]
+            node.set_object(tick_geometry, tick_material)
+            node.set_transform(_translation(float(x), 0.0, 0.0))
+
+    def extend(self, result: SimResult) -> None:
+        """Show ``result`` from now on: the same run with more samples, or another run,
+        drawn as it goes (a live view of a run in progress).
+
+        The framing and the trails are those of the new samples; the ground is drawn
+        again if the robot has gone beyond it. The robot's model stays the scene's.
+        """
+        if len(result) == 0:
+            raise ValueError("the results hold no samples")
+        self.result = result
+        self._framing = Framing(result)
+        self._trail_base = {name: self._thinned(name) for name in TRAILS}
+        self._trail_shown = {}
+        x_lo, x_hi = self._ground_span()
+        if x_lo < self._ground[0] or x_hi > self._ground[1]:
+            self.viewer[f"{SCENE_ROOT}/ticks"].delete()
+            self._draw_ground()
 
     # ------------------------------------------------------------------ trails
     def _thinned(self, name: str) -> np.ndarray:
