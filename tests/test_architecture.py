@@ -49,6 +49,7 @@ LAYERS: list[tuple[str, set[str]]] = [
     ),
     ("analysis", {"metrics", "stability"}),
     ("plots | viz", {"plots", "viz", "mjcf"}),
+    ("envs", {"envs"}),
     ("cli", {"cli"}),
 ]
 LAYER_OF = {module: rank for rank, (_, modules) in enumerate(LAYERS) for module in modules}
@@ -85,6 +86,19 @@ ALLOWED: dict[str, set[str]] = {
     "stability": {"exceptions"},
     "plots": {"exceptions", "files", "model", "results", "zmp"},
     "viz": {"viz", "exceptions", "files", "model", "results", "plots"},
+    "envs": {
+        "envs",
+        "config",
+        "control",
+        "engine",
+        "exceptions",
+        "model",
+        "params",
+        "recording",
+        "results",
+        "scenarios",
+        "viz",
+    },
     "cli": {
         "cli",
         "config",
@@ -106,7 +120,10 @@ ALLOWED: dict[str, set[str]] = {
 #: Imports that go up the layers, each with its reason, so that none can be added unseen
 #: (there are none: a module imports only from the layers below its own).
 UPWARD: dict[tuple[str, str], str] = {}
-HEAVY = ("matplotlib", "meshcat", "mujoco")
+HEAVY = ("matplotlib", "meshcat", "mujoco", "gymnasium")
+#: A heavy package a module may import when it is imported: Gymnasium in the environments'
+#: package, which exists to register with it (nothing else in hopperpin imports that).
+HEAVY_HOME = {"gymnasium": "envs"}
 
 #: Within the viz package, module -> the viz modules it may import: the scene knows
 #: nothing of the HTML export or the live server.
@@ -267,7 +284,7 @@ def test_layers(name: str, path: Path) -> None:
     assert name in ALLOWED, f"{path}: add it to the layer table"
     extra = {p[0] for p in internal} - ALLOWED[name] - {name}
     assert not extra, f"{path} imports {sorted(extra)}, outside its layer"
-    heavy = external & set(HEAVY)
+    heavy = {m for m in external & set(HEAVY) if HEAVY_HOME.get(m) != name}
     assert not heavy, f"{path} imports {sorted(heavy)} at module level; import it lazily"
 
 
