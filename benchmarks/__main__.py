@@ -16,7 +16,7 @@ from typing import Any
 
 from .common import Settings, environment, jsonable, print_flush
 
-SECTIONS = ("dynamics", "sim", "mujoco", "memory", "batch")
+SECTIONS = ("dynamics", "sim", "mujoco", "memory", "batch", "envs")
 
 
 def _runner(name: str, settings: Settings, results: dict[str, Any]) -> Callable[[], Any]:
@@ -41,6 +41,10 @@ def _runner(name: str, settings: Settings, results: dict[str, Any]) -> Callable[
         from . import bench_batch
 
         return lambda: bench_batch.run(settings)
+    if name == "envs":
+        from . import bench_envs
+
+        return lambda: bench_envs.run(settings)
     from . import bench_memory
 
     return lambda: bench_memory.run(settings)
@@ -85,9 +89,15 @@ def main(argv: list[str] | None = None) -> int:
     for name in SECTIONS:
         if name not in chosen:
             continue
-        if name in ("mujoco", "batch") and env["mujoco"] is None:
+        if name in ("mujoco", "batch", "envs") and env["mujoco"] is None:
             print_flush(
                 f"\n== {name}: skipped, mujoco is not installed (pip install 'hopperpin[mujoco]')"
+            )
+            continue
+        if name == "envs" and not _has_gymnasium_mujoco():
+            print_flush(
+                "\n== envs: skipped, Gymnasium's MuJoCo environments are not installed "
+                "(pip install 'hopperpin[rl]' 'gymnasium[mujoco]')"
             )
             continue
         t0 = time.perf_counter()
@@ -107,6 +117,13 @@ def main(argv: list[str] | None = None) -> int:
     args.out.write_text(json.dumps(jsonable(_plain(document)), indent=1) + "\n")
     print_flush(f"\nwrote {args.out} ({total:.0f} s in all)")
     return 0
+
+
+def _has_gymnasium_mujoco() -> bool:
+    """True if Gymnasium and what its Hopper-v5 needs (imageio) can be imported."""
+    import importlib.util
+
+    return all(importlib.util.find_spec(m) is not None for m in ("gymnasium", "imageio"))
 
 
 def _plain(obj: Any) -> Any:
