@@ -29,13 +29,15 @@ root_doc = "index"
 # whose inventories are not fetched (the build needs no network), are let be.
 nitpicky = True
 _EXTERNAL = (
-    "np|numpy|pin|pinocchio|meshcat|matplotlib|scipy|IPython|mujoco|tomli|tornado|umsgpack",
+    "np|numpy|pin|pinocchio|meshcat|matplotlib|scipy|IPython|mujoco|tomli|tornado|umsgpack|gymnasium",
     "argparse|collections|contextlib|dataclasses|enum|json|math|os|pathlib|subprocess|typing",
 )
 nitpick_ignore_regex = [(r"py:.*", rf"({'|'.join(_EXTERNAL)})(\..*)?")]
 # matplotlib's classes, as the modules that draw name them for type checking only (a
 # signature that names one keeps all its names unresolved, pathlib's Path among them).
 nitpick_ignore = [("py:class", "Figure"), ("py:class", "Axes"), ("py:class", "Path")]
+# The engine's batch, named by the environments' signatures (the engine has no API page).
+nitpick_ignore += [("py:class", "CompiledBatch")]
 
 autodoc_default_options = {"members": True, "show-inheritance": True}
 autodoc_member_order = "bysource"

@@ -5,10 +5,10 @@ An episode starts from the run configuration's initial state (plus noise) and ru
 hopping controller (Section III) to the first flight apex. Each step then sets the
 controller's parameters for the next hop (by default the desired speed xdot_d, the
 foot-placement gain k_xdot and the decompression stiffness K_s2,
-:meth:`hopperpin.engine.CompiledBatch.set_controller_params`) and runs to the next apex.
+``CompiledBatch.set_controller_params``) and runs to the next apex.
 The observation is the state at the apex (located inside the physics step,
-:meth:`~hopperpin.engine.CompiledBatch.apexes`); the reward is that of the hop cycle the
-step completes (touchdown to touchdown, :mod:`hopperpin.hops`): how close its mean speed
+``CompiledBatch.apexes``); the reward is that of the hop cycle the
+step completes (touchdown to touchdown, ``hopperpin.hops``): how close its mean speed
 is to a commanded speed, how far inside the foot the ZMP of eq. (22) stayed, and a reward
 for not falling.
 
@@ -18,7 +18,7 @@ controller, the paper's with its fixed parameters for ``config="paper"``; run so
 environment reproduces that scenario's run hop for hop, bit for bit (the tests check it).
 
 :class:`HopBatch` is the environment for N hoppers in one
-:class:`~hopperpin.engine.CompiledBatch`; :class:`HopperPinHopEnv` is it for N = 1
+``hopperpin.engine.CompiledBatch``; :class:`HopperPinHopEnv` is it for N = 1
 behind :class:`gymnasium.Env`, :class:`hopperpin.envs.vector.HopperPinHopVectorEnv`
 for N > 1.
 """
@@ -41,7 +41,7 @@ from . import options
 from .options import refuse
 from .render import EpisodeRecorder, FrameRenderer, LiveView
 
-#: The parameters a step adjusts by default, and their half-ranges: xdot_d +- 1 m/s,
+#: The parameters a step adjusts by default and their half-ranges, xdot_d +- 1 m/s,
 #: k_xdot +- 0.08 s, K_s2 +- 4000 N/m (the paper's 1 m/s, 0.08 s and 8000 N/m at the
 #: centre: [0, 2] m/s, [0, 0.16] s, [4000, 12000] N/m).
 PARAMETER_RANGES: dict[str, float] = {
@@ -410,8 +410,8 @@ class HopperPinHopEnv(gym.Env):
 
     @property
     def nominal_action(self) -> np.ndarray:
-        """The action of the configuration's own controller (zeros): the paper's fixed
-        parameters for ``config="paper"``."""
+        """The action of the configuration's own controller, zeros (the paper's fixed
+        parameters for ``config="paper"``)."""
         return np.zeros(self.action_space.shape)
 
     def params_from_action(self, action: Any) -> ControllerParams:
@@ -419,7 +419,7 @@ class HopperPinHopEnv(gym.Env):
         return self.core.params_from_action(np.clip(np.asarray(action, dtype=float), -1.0, 1.0))
 
     def hop_record(self) -> np.ndarray:
-        """The episode's hop cycles so far (:data:`hopperpin.hops.HOP_DTYPE`)."""
+        """The episode's hop cycles so far (``hopperpin.hops.HOP_DTYPE``)."""
         return self.core.batch.hops(0)
 
     def reset(

@@ -9,7 +9,7 @@ defines it (the hip below ``sim.fall_hip_height`` or the body pitched beyond
 ``sim.fall_body_tilt``: the engine stops the run as ``fell``), ends the episode.
 
 :class:`JointBatch` is the environment for N hoppers at once, in one
-:class:`~hopperpin.engine.CompiledBatch` stepped on threads; :class:`HopperPinEnv` is
+``hopperpin.engine.CompiledBatch`` stepped on threads; :class:`HopperPinEnv` is
 it for N = 1 behind Gymnasium's :class:`gymnasium.Env` and
 :class:`hopperpin.envs.vector.HopperPinVectorEnv` for N > 1, so that a vector
 environment is N single ones bit for bit (the tests check it).
@@ -36,7 +36,7 @@ from .render import EpisodeRecorder, FrameRenderer, LiveView
 
 #: The engine's statuses of a hopper that has stopped for good.
 ENDED = ("fell", "diverged")
-#: Physics steps per environment step by default: 80 x 1e-4 s = 8 ms, Hopper-v5's step.
+#: Physics steps per environment step by default, 80 x 1e-4 s = 8 ms (Hopper-v5's step).
 FRAME_SKIP = 80
 #: The keys of every step's (and reset's) info, each a float but ``status``.
 INFO_KEYS = (
@@ -194,7 +194,7 @@ class JointBatch:
 
     @property
     def dt(self) -> float:
-        """Simulated time per environment step [s]: ``frame_skip * sim.dt``."""
+        """Simulated time per environment step, ``frame_skip * sim.dt`` [s]."""
         return self.frame_skip * self.batch.sim.dt
 
     # ------------------------------------------------------------------ state
@@ -365,7 +365,7 @@ class HopperPinEnv(gym.Env):
 
     @property
     def dt(self) -> float:
-        """Simulated time per step [s]: ``frame_skip * sim.dt`` (8 ms by default)."""
+        """Simulated time per step, ``frame_skip * sim.dt`` (8 ms by default) [s]."""
         return self.core.dt
 
     def reset(

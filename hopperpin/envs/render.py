@@ -3,7 +3,7 @@
 * :class:`EpisodeRecorder`: the engine's state of one hopper, sampled as the episode goes,
   turned into a :class:`~hopperpin.results.SimResult` (the derived channels, the hop
   record and the contact events included), which everything that shows a run takes:
-  :func:`hopperpin.viz.export_html` writes it as the HTML replay.
+  :func:`hopperpin.viz.html.export_html` writes it as the HTML replay.
 * :class:`FrameRenderer`: ``render_mode="rgb_array"``, the planar robot drawn with
   matplotlib's Agg backend (no display, no OpenGL): the ground with a tick every half
   metre, the foot, shank, thigh and body, the contact forces, the simulated time.

@@ -1,7 +1,7 @@
 """N environments stepped together on one compiled batch: Gymnasium vector environments.
 
 :class:`HopperPinVectorEnv` (``HopperPin-v0``) and :class:`HopperPinHopVectorEnv`
-(``HopperPinHop-v0``) hold N hoppers in one :class:`~hopperpin.engine.CompiledBatch`
+(``HopperPinHop-v0``) hold N hoppers in one ``hopperpin.engine.CompiledBatch``
 and step them with one call into the engine, on threads that release the GIL, where
 Gymnasium's :class:`~gymnasium.vector.SyncVectorEnv` would loop over N environments in
 Python. Each sub-environment is the single one bit for bit: the same code steps it, on the
@@ -41,7 +41,7 @@ from .options import refuse
 from .render import FrameRenderer
 
 
-class _BatchVectorEnv(VectorEnv):
+class BatchVectorEnv(VectorEnv):
     """The autoreset, the time limit and the seeding around a batch of environments."""
 
     core: Any
@@ -205,7 +205,7 @@ class _BatchVectorEnv(VectorEnv):
         return f"{type(self).__name__}({self._name}, num_envs={self.num_envs})"
 
 
-class HopperPinVectorEnv(_BatchVectorEnv):
+class HopperPinVectorEnv(BatchVectorEnv):
     """N ``HopperPin-v0`` environments on one compiled batch (see the module docstring).
 
     Args:
@@ -240,7 +240,7 @@ class HopperPinVectorEnv(_BatchVectorEnv):
         return float(self.core.dt)
 
 
-class HopperPinHopVectorEnv(_BatchVectorEnv):
+class HopperPinHopVectorEnv(BatchVectorEnv):
     """N ``HopperPinHop-v0`` environments on one compiled batch (see the module docstring).
 
     Args:
