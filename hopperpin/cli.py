@@ -57,7 +57,7 @@ from .exceptions import (
     StiffnessWarning,
     did_you_mean,
 )
-from .params import INTEGRATORS
+from .params import INTEGRATORS, SimParams
 
 #: Exit codes.
 EXIT_OK = 0
@@ -243,8 +243,8 @@ def build_parser() -> _Parser:
     sim.add_argument(
         "--integrator",
         choices=INTEGRATORS,
-        help="time stepping (default: semi_implicit_euler; linearly_implicit_euler is stable"
-        " at larger --dt)",
+        help=f"time stepping (default: {SimParams().integrator}; linearly_implicit_euler is"
+        " stable at larger --dt)",
     )
     sim.add_argument(
         "--urdf", metavar="PATH", type=Path, help="robot description (default: the shipped one)"

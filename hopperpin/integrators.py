@@ -1,17 +1,25 @@
-"""The time-stepping schemes, readable: one physics step of the hopper on the soft ground.
+"""The time-stepping schemes, readable: one physics step of the hopper in its world.
 
-Both schemes advance the state (q_k, v_k) at t_k over one step of length dt, with the
-joint torques tau held over the step (the controller's zero-order hold):
+Each scheme advances the state (q_k, v_k) at t_k over one step of length dt, with the
+joint torques tau held over the step (the controller's zero-order hold). The world
+(:class:`World`) is the ground law of eqs. (1)-(5), the ground's shape and the pushes:
 
-1. contact kinematics of H1 and H2: their heights and velocities J_i v_k, with J_i
-   (2 x 6) their frame Jacobians. The points are fixed on the foot, which only the
-   base joints move, so J_i has the closed form behind eq. (18) (columns x, z, beta):
-   with r = H_i - ankle in the world, ``xdot_H = xdot + betadot r_z`` and
-   ``zdot_H = zdot - betadot r_x``;
-2. the ground law of eqs. (1)-(5) (:class:`hopperpin.contact.GroundContact`) gives the
-   forces f_i and the new ground state;
-3. the acceleration, by one of:
+1. contact kinematics of H1 and H2: where each meets the ground
+   (:meth:`hopperpin.terrain.Terrain.locate`: its signed distance along the local
+   normal n, and the tangent t = (n_z, -n_x)), and its velocity along t and n. The
+   points are fixed on the foot, which only the base joints move, so their Jacobians
+   have the closed form behind eq. (18) (columns x, z, beta): with r = H_i - ankle in
+   the world, ``xdot_H = xdot + betadot r_z`` and ``zdot_H = zdot - betadot r_x``;
+2. the ground law (:class:`hopperpin.contact.GroundContact`) in each point's local
+   frame gives the forces along t and n and the new ground state (kept in that frame);
+   the forces go back to world x and z (:func:`apply_ground_law`). On the flat floor
+   t = (1, 0), n = (0, 1) and this is the paper's law, operation for operation;
+3. the pushes' force on the body at the step's time (:mod:`hopperpin.pushes`), as
+   generalized forces J^T f;
+4. the acceleration and the update, by one of (``docs/convergence.md``):
 
+   * ``midpoint`` (the default): the forces and accelerations at the mid-step state,
+     second order (:func:`midpoint_update`);
    * ``semi_implicit_euler``: the forward dynamics of eq. (20) by Pinocchio's ABA with
      Q = tau + sum_i J_i^T f_i (eq. (18)), then ``v_k+1 = v_k + dt a_k`` and
      ``q_k+1 = q_k + dt v_k+1``;
@@ -19,14 +27,14 @@ joint torques tau held over the step (the controller's zero-order hold):
      the contact springs and dampers of the pressing points and the controller's
      velocity feedback (``torque_velocity_jacobian``), so that the forces and torques
      applied are those at the end of the step, to first order (see
-     :func:`linearly_implicit_update`); it stays stable at steps where semi-implicit
-     Euler does not (``docs/convergence.md``);
+     :func:`linearly_implicit_update`); it stays stable at steps where the others do
+     not;
 
-4. bookkeeping: the contact impulse grows by ``dt f_i``; the work of the torques and of
-   the contact forces over the step is taken at the mid-step velocity
-   ``(v_k + v_k+1)/2`` with the step's Jacobians J_i(q_k).
+5. bookkeeping (:func:`bookkeep`): the contact and push impulses grow by dt times their
+   forces; the work of the torques, the contacts and the pushes is taken at the
+   trapezoid of the step's two velocities.
 
-This module is the reference: the compiled engine (``src/integrators.hpp``) performs the
+This module is the reference: the compiled engine (``src/integrators.cpp``) performs the
 same floating-point operations in the same order, and the tests check that the two agree
 bit for bit. Products with matrices are therefore written out as sums in a fixed order
 (numpy's matrix products may sum in another), and the implicit step's linear system is

@@ -168,6 +168,11 @@ class ReferenceHopper:
         to :data:`EVENT_TOLERANCE` of the step; each trial is a step from the start of that
         length. The controller is then called at the first trial time found past the
         event, and the step is finished from there with its new torques.
+
+        The contact forces and the push the step logs are their means over its two
+        sub-steps, weighted by their lengths, so that each times dt is the impulse the
+        step delivered (the impulses and work add the sub-steps'); its acceleration and
+        torques are the second sub-step's, those of the phase the event began.
         """
         dt = self.sim.dt
         event_value = self.controller.event_value  # type: ignore[attr-defined]
@@ -194,7 +199,18 @@ class ReferenceHopper:
         self._call_controller(self.t + hi * dt, at_hi)
         self.events_located += 1
         t_event = self.t + hi * dt
-        end = self._advanced(at_hi, t_event, (1.0 - hi) * dt) if hi < 1.0 else at_hi
+        if hi < 1.0:
+            h1, h2 = hi * dt, (1.0 - hi) * dt
+            end = self._advanced(at_hi, t_event, h2)
+            end.forces = [
+                (h1 * x + h2 * y) / dt for x, y in zip(at_hi.forces, end.forces, strict=True)
+            ]
+            end.push_force = [
+                (h1 * x + h2 * y) / dt
+                for x, y in zip(at_hi.push_force, end.push_force, strict=True)
+            ]
+        else:
+            end = at_hi
         self._event_start = float(event_value(end.q, end.v))
         return end
 

@@ -54,14 +54,23 @@ CHANNELS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
         (6,),
         "f8",
         "m/s^2, rad/s^2",
-        "acceleration over the step, from the state at its start; 0 at sample 0",
+        "acceleration over the step (the scheme's; in a step split by a controller event,"
+        " over its second part); 0 at sample 0",
     ),
-    "tau": ((3,), "f8", "N m", "joint torques (ankle, knee, hip) applied over the step"),
+    "tau": (
+        (3,),
+        "f8",
+        "N m",
+        "joint torques (ankle, knee, hip) applied over the step (from the event on, in a step"
+        " split by a controller event)",
+    ),
     "contact_force": (
         (2, 2),
         "f8",
         "N",
-        "[heel, toe] x [f_x, f_z] on the foot, world frame, held over the step; 0 at sample 0",
+        "[heel, toe] x [f_x, f_z] on the foot, world frame, over the step (in a step split by"
+        " a controller event, the mean over its two parts: f dt is the step's impulse);"
+        " 0 at sample 0",
     ),
     "contact_impulse": (
         (2, 2),
@@ -135,7 +144,8 @@ CHANNELS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
         (2,),
         "f8",
         "N",
-        "(f_x, f_z) of the pushes on the body's centre of mass over the step, world frame",
+        "(f_x, f_z) of the pushes on the body's centre of mass over the step, world frame"
+        " (the mean over a split step's two parts)",
     ),
     "push_impulse": (
         (2,),

@@ -536,13 +536,65 @@ def _drop() -> RunConfig:
     )
 
 
+def _world(name: str, profile: GroundProfile | None = None, **changes: Any) -> RunConfig:
+    # The paper's run on other ground or pushed, every step logged (so that the logged
+    # forces account for the momentum step by step).
+    sim = SimParams(
+        duration=changes.pop("duration", 10.0), log_every=1, control_period=CONTROL_PERIOD
+    )
+    ground = GroundParams(profile=profile or GroundProfile())
+    return RunConfig(name=name, ground=ground, sim=sim, **changes)
+
+
+def _slope() -> RunConfig:
+    return _world(
+        "slope",
+        GroundProfile(kind="slope", angle=math.radians(4.0), start=1.0),
+        controller=ControllerParams(desired_speed=0.5, heights_from_foothold=True),
+        duration=12.0,
+    )
+
+
+def _step_up() -> RunConfig:
+    return _world("step_up", GroundProfile(kind="steps", steps=((2.5, 0.04),)))
+
+
+def _step_down() -> RunConfig:
+    return _world(
+        "step_down",
+        GroundProfile(kind="steps", steps=((2.5, -0.04),)),
+        controller=ControllerParams(heights_from_foothold=True),
+    )
+
+
+def _rough() -> RunConfig:
+    profile = GroundProfile(kind="rough", start=1.0, amplitude=0.02, wavelength=0.2, seed=1)
+    return _world("rough", profile)
+
+
+def _push() -> RunConfig:
+    pushes = (
+        Push(force=(50.0, 0.0), duration=0.1, phase="flight", hop=6),
+        Push(force=(-50.0, 0.0), duration=0.1, phase="compression", hop=12),
+        Push(force=(0.0, -100.0), duration=0.05, phase="decompression", hop=18),
+    )
+    return _world("push", pushes=pushes, duration=12.0)
+
+
 SCENARIOS: dict[str, Callable[[], RunConfig]] = {
     "paper": _paper,
     "in_place": _in_place,
     "drop": _drop,
+    "slope": _slope,
+    "step_up": _step_up,
+    "step_down": _step_down,
+    "rough": _rough,
+    "push": _push,
 }
-"""The shipped scenarios, ``paper`` (Section IV, 1 m/s), ``in_place`` (desired speed 0) and
-``drop`` (passive: joints held, dropped 2 cm onto the ground)."""
+"""The shipped scenarios, ``paper`` (Section IV, 1 m/s), ``in_place`` (desired speed 0),
+``drop`` (passive: joints held, dropped 2 cm onto the ground), and the paper's run off the
+flat floor (docs/terrain.md): ``slope`` (4 degrees up at 0.5 m/s), ``step_up`` and
+``step_down`` (4 cm), ``rough`` (+-2 cm) and ``push`` (three pushes)."""
 
 
 def get_scenario(name: str) -> RunConfig:

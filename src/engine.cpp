@@ -199,7 +199,16 @@ StepState Hopper::split_at_event(double g_start, double g_end, const StepState& 
   call_controller(data, t + hi * dt, at_hi);
   events_located += 1;
   const double t_event = t + hi * dt;
-  StepState end = hi < 1.0 ? advanced(at_hi, t_event, (1.0 - hi) * dt, data) : at_hi;
+  StepState end = at_hi;
+  if (hi < 1.0) {
+    // The forces that acted over the step: their mean over its two sub-steps (reference.py).
+    const double h1 = hi * dt, h2 = (1.0 - hi) * dt;
+    end = advanced(at_hi, t_event, h2, data);
+    for (int k = 0; k < 4; ++k) end.forces[k] = (h1 * at_hi.forces[k] + h2 * end.forces[k]) / dt;
+    for (int k = 0; k < 2; ++k) {
+      end.push_force[k] = (h1 * at_hi.push_force[k] + h2 * end.push_force[k]) / dt;
+    }
+  }
   event_start_ = event_value(end);
   return end;
 }

@@ -390,21 +390,31 @@ def test_a_push_in_flight_changes_the_momentum_by_its_impulse(hopper) -> None:
 
 
 def test_a_phase_timed_push_starts_when_its_hop_enters_that_phase(hopper) -> None:
+    """Hop 2's compression push starts at the event that begins it, located inside its
+    step: that step logs the push's mean over the step, a fraction of it; hop 2's flight
+    push starts 20 ms after its lift-off. Each delivers force times duration, to a step."""
     cfg = paper(**PUSHES, **{"sim.duration": 1.3})
     r = run(cfg, hopper)
-    fx = r.push_force[:, 0]
+    dt = cfg.sim.dt
+    fx, fz = r.push_force[:, 0], r.push_force[:, 1]
     entries = {
         phase: r.t[1:][(r.phase[1:] == phase) & (r.phase[:-1] != phase)] for phase in (0, 1, 2)
     }
-    on = r.t[1:][(fx[1:] == 40.0) & (fx[:-1] != 40.0)]
-    # The entry is located inside its step, and the push acts from the rest of that step
-    # (the step whose mid-step time first falls in the window).
-    assert len(on) == 1 and on[0] == entries[1][1]
-    on = r.t[1:][(fx[1:] == -30.0) & (fx[:-1] != -30.0)]
-    assert len(on) == 1 and 0.0 <= on[0] - (entries[0][1] + 0.02) <= 1e-4
-    assert np.count_nonzero(fx == 40.0) == pytest.approx(800, abs=1)
-    assert np.count_nonzero(fx == -30.0) == pytest.approx(1000, abs=1)
-    assert np.count_nonzero(r.push_force[:, 1] == -25.0) == pytest.approx(500, abs=1)
+    forward = np.flatnonzero(fx > 0.0)
+    assert r.t[forward[0]] == entries[1][1]  # the second entry into compression
+    assert 0.0 < fx[forward[0]] < 40.0  # the part of its step after the event
+    np.testing.assert_array_equal(fx[forward[1:]], 40.0)
+    assert fx[forward].sum() * dt == pytest.approx(40.0 * 0.08, abs=40.0 * dt)
+    backward = np.flatnonzero(fx < 0.0)
+    assert 0.0 <= r.t[backward[0]] - (entries[0][1] + 0.02) <= dt  # hop 2's flight, + 20 ms
+    assert len(backward) == pytest.approx(1000, abs=1)
+    np.testing.assert_array_equal(fx[backward], -30.0)
+    down = np.flatnonzero(fz < 0.0)
+    # The sample after a step logs it: the first step whose middle is past 0.6 s ends at 0.6 + dt.
+    assert r.t[down[0]] == pytest.approx(0.6 + dt, abs=1e-12)
+    assert len(down) == pytest.approx(500, abs=1)
+    # The impulse channel is what they delivered.
+    assert r.push_impulse[-1, 0] == pytest.approx(40.0 * 0.08 - 30.0 * 0.1, abs=50.0 * dt)
 
 
 # --------------------------------------------------------------------------- controller
