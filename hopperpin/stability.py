@@ -17,6 +17,8 @@ caller can run them as one batch of simulations).
 * :func:`floquet_multipliers`: the eigenvalues of a central-difference Jacobian,
   with their accuracy from the change under a halved step;
 * :func:`match_spectra`: the one-to-one pairing of two spectra that comparison uses;
+* :func:`multiplier_noise`: the spread a map's noise, given as a covariance, puts on
+  each multiplier;
 * :func:`difference_step`: the step rule both use.
 
 Errors. Bad arguments (a wrong shape, a non-finite start, an option out of
@@ -934,3 +936,53 @@ def floquet_multipliers(
         status=status,
         message=message,
     )
+
+
+def multiplier_noise(floquet: FloquetResult, covariance: np.ndarray) -> np.ndarray:
+    r"""The standard deviation that a map's noise gives each multiplier of ``floquet``.
+
+    To first order a change E of the Jacobian moves the multiplier
+    :math:`\lambda_i` by :math:`w_i E v_i` (:math:`v_i` its right eigenvector,
+    :math:`w_i` the matching row of :math:`V^{-1}`). A central difference at step
+    :math:`h_j` carries :math:`E_{kj} = (\eta_k^+ - \eta_k^-) / (2 h_j)`, the noise
+    :math:`\eta` of two evaluations a distance :math:`2 h_j` apart, independent, with
+    covariance C between the outputs, so
+
+    .. math:: \operatorname{Var}(\delta\lambda_i) = (w_i C w_i^H)
+        \sum_j \frac{|v_{ij}|^2}{2 h_j^2}.
+
+    It is a standard deviation, not a bound (the Bauer-Fike term of
+    :func:`floquet_multipliers` is a bound, over every multiplier at once, and with the
+    noise of each output alone). The covariance matters: a map whose noise lies along a
+    few directions (a hopper whose events shift against a clock moves its next apex
+    along one) hardly touches a multiplier whose left eigenvector is nearly orthogonal
+    to them.
+
+    Args:
+        floquet: The multipliers, in the coordinates of ``covariance``.
+        covariance: The noise's covariance between the map's outputs, shape (n, n),
+            symmetric positive semi-definite, finite.
+
+    Returns:
+        Shape (n,), one per multiplier (NaN if the eigenvectors are singular).
+
+    Raises:
+        ParameterError: ``covariance`` of the wrong shape or not finite.
+    """
+    n = len(floquet.multipliers)
+    cov = np.asarray(covariance, dtype=float)
+    if cov.shape != (n, n) or not np.all(np.isfinite(cov)):
+        raise ParameterError(
+            f"covariance must be a finite array of shape ({n}, {n}), got shape {cov.shape}",
+            field="covariance",
+            value=cov.shape,
+        )
+    vectors = np.asarray(floquet.eigenvectors)
+    try:
+        left = np.linalg.inv(vectors)
+    except np.linalg.LinAlgError:
+        return np.full(len(floquet.multipliers), np.nan)
+    h = np.asarray(floquet.step)
+    spread = np.real(np.einsum("ik,kl,il->i", left, cov, np.conj(left)))
+    reach = np.sum(np.abs(vectors) ** 2 / (2.0 * h[:, None] ** 2), axis=0)
+    return np.sqrt(np.maximum(spread, 0.0) * reach)

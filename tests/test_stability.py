@@ -69,6 +69,7 @@ from hopperpin.stability import (
     find_fixed_point,
     floquet_multipliers,
     match_spectra,
+    multiplier_noise,
 )
 
 EPS = np.finfo(float).eps
@@ -396,6 +397,38 @@ def test_max_iterations_is_reported() -> None:
     assert fp.status == "max_iterations"
     assert fp.iterations == 1
     assert "max_iterations = 1" in fp.message
+
+
+def test_multiplier_noise_matches_monte_carlo() -> None:
+    """An affine map (a complex pair, a negative and a positive multiplier) whose values
+    carry noise of a known covariance, nearly of rank one: over 400 noisy Jacobians the
+    root-mean-square error of each multiplier matches multiplier_noise within 15 %
+    (the estimate from 400 samples is itself known to about 3.5 %). The diagonal of the
+    covariance alone misstates them, here by factors of 0.78 to 2.5: the correlations
+    between the outputs are needed."""
+    A = similar(block_diag(rotation_block(0.8, 1.1), -0.77, 0.28), seed=11)
+    c = np.array([1.0, 2.0, -1.0, 0.5])
+    u = np.array([1.0, -0.5, 0.2, 0.7])
+    covariance = 1e-12 * (np.outer(u, u) + 0.01 * np.eye(4))
+    factor = np.linalg.cholesky(covariance)
+    rng = np.random.default_rng(5)
+
+    def noisy(x: np.ndarray) -> np.ndarray:
+        x = np.atleast_2d(x)
+        return c + (x - c) @ A.T + rng.standard_normal(x.shape) @ factor.T
+
+    exact = floquet_multipliers(lambda x: c + (x - c) @ A.T, c, batch=True, step=1e-3)
+    errors = []
+    for _ in range(400):
+        found = floquet_multipliers(noisy, c, batch=True, step=1e-3)
+        errors.append(match_spectra(exact.multipliers, found.multipliers)[0] - exact.multipliers)
+    rms = np.sqrt(np.mean(np.abs(np.array(errors)) ** 2, axis=0))
+    predicted = multiplier_noise(exact, covariance)
+    np.testing.assert_allclose(rms / predicted, 1.0, atol=0.15)
+    diagonal_only = multiplier_noise(exact, np.diag(np.diag(covariance)))
+    assert np.max(diagonal_only / rms) > 1.5 and np.min(diagonal_only / rms) < 0.9
+    with pytest.raises(ParameterError, match="covariance"):
+        multiplier_noise(exact, np.eye(3))
 
 
 # ----------------------------------------------------------------------------- bad input
