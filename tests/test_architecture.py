@@ -47,7 +47,7 @@ LAYERS: list[tuple[str, set[str]]] = [
             "config",
         },
     ),
-    ("analysis", {"metrics", "stability"}),
+    ("analysis", {"metrics", "stability", "gait"}),
     ("plots | viz", {"plots", "viz", "mjcf"}),
     ("cli", {"cli"}),
 ]
@@ -83,6 +83,7 @@ ALLOWED: dict[str, set[str]] = {
     "zmp": set(),
     "metrics": {"hops", "results", "zmp"},
     "stability": {"exceptions"},
+    "gait": {"control", "engine", "exceptions", "model", "recording", "scenarios", "stability"},
     "plots": {"exceptions", "files", "model", "results", "zmp"},
     "viz": {"viz", "exceptions", "files", "model", "results", "plots"},
     "cli": {
@@ -90,6 +91,7 @@ ALLOWED: dict[str, set[str]] = {
         "config",
         "exceptions",
         "files",
+        "gait",
         "memory",
         "metrics",
         "mjcf",
