@@ -392,6 +392,56 @@ def build_parser() -> _Parser:
         help="set a field by its dotted name, as for simulate (e.g. --set sim.dt=2e-4)",
     )
     export.set_defaults(func=cmd_export)
+
+    # stability ---------------------------------------------------------------
+    stab = sub.add_parser(
+        "stability",
+        help="the periodic gait at the apex of the hip and its Floquet multipliers",
+        description=_para(
+            "Run the scenario or the configuration file, find its periodic gait as the "
+            "fixed point of the return map at the apex of the hip (Newton, every "
+            "perturbed hop run as one batch), and the gait's Floquet multipliers with "
+            "their accuracy; print them and write them to a JSON file (docs/stability.md)."
+        ),
+        epilog=(
+            "examples:\n"
+            "  hopperpin stability --scenario paper\n"
+            "  hopperpin stability --config run.toml --out stability.json\n"
+            "  hopperpin stability --set controller.foot_placement_gain=0.04\n\n"
+            "exit codes: 0 found, 1 no periodic gait found, 2 bad input, 130 interrupted"
+        ),
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
+    stab_source = stab.add_mutually_exclusive_group()
+    stab_source.add_argument(
+        "--scenario",
+        metavar="NAME",
+        choices=list(SCENARIOS),
+        help=f"a shipped scenario: {', '.join(SCENARIOS)} (default: paper)",
+    )
+    stab_source.add_argument(
+        "--config", metavar="FILE", type=Path, help="a TOML configuration file describing the run"
+    )
+    stab.add_argument(
+        "--set",
+        metavar="FIELD=VALUE",
+        action="append",
+        help="set a field by its dotted name, as for simulate (repeatable)",
+    )
+    stab.add_argument(
+        "--step",
+        metavar="H",
+        type=float,
+        help="difference step, in units of each coordinate's scale (default: 0.04)",
+    )
+    stab.add_argument(
+        "--out",
+        metavar="FILE",
+        type=Path,
+        help="the JSON file to write (default: out/<the run's name>/stability.json)",
+    )
+    stab.add_argument("--quiet", "-q", action="store_true", help="no report; errors only")
+    stab.set_defaults(func=cmd_stability)
     return parser
 
 
@@ -857,6 +907,35 @@ def cmd_export(args: argparse.Namespace) -> int:
     cfg = run_config_from_args(args)
     path = write_mjcf(cfg.load_model(), args.mjcf, cfg.ground, dt=cfg.sim.dt)
     print(f"wrote {path} (MuJoCo MJCF; load it with mujoco.MjModel.from_xml_path)")
+    return EXIT_OK
+
+
+# --------------------------------------------------------------------------- stability
+def cmd_stability(args: argparse.Namespace) -> int:
+    """``hopperpin stability``: the periodic gait and its Floquet multipliers, to JSON."""
+    from .gait import DEFAULT_STEP, gait_stability
+    from .outputs import check_writable, safe_name
+
+    cfg = run_config_from_args(args)
+    step = DEFAULT_STEP if args.step is None else args.step
+    if not (step > 0 and math.isfinite(step)):
+        raise InputError(f"--step {args.step!r}: must be a positive number")
+    out = args.out if args.out is not None else Path("out") / safe_name(cfg.name) / "stability.json"
+    if out.is_dir():
+        raise InputError(f"--out {out}: is a folder; give the JSON file to write")
+    try:
+        check_writable(out.parent)
+    except OSError as exc:
+        raise InputError(f"--out {out}: {exc.filename}: {exc.strerror}") from exc
+    result = gait_stability(cfg, step=step)
+    if not args.quiet:
+        print(result.table())
+    _write_json(out, result.to_dict())
+    if not args.quiet:
+        print(f"wrote {out}")
+    if result.status == "failed":
+        _error(f"{cfg.name}: {result.message}")
+        return EXIT_RUN_FAILED
     return EXIT_OK
 
 

@@ -27,6 +27,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from hopperpin.cli import main
 from hopperpin.control.hopping import MEMORY_FIELDS
 from hopperpin.control.kinematics import Chain
 from hopperpin.engine import CompiledBatch
@@ -282,3 +283,33 @@ def test_bad_arguments_name_the_field(paper, hopper, apex_map, apexes):
     assert info.value.field == "step"
     with pytest.raises(ParameterError, match="max_hop_time"):
         ApexMap(paper, hopper, apexes[-1], max_hop_time=0.0)
+
+
+# ----------------------------------------------------------------------------- command line
+
+
+def test_command_prints_and_writes_the_multipliers(tmp_path, capsys, gait):
+    out = tmp_path / "stability.json"
+    assert main(["stability", "--scenario", "paper", "--out", str(out)]) == 0
+    printed = capsys.readouterr().out
+    assert "dominant multiplier" in printed and "Floquet multipliers" in printed
+    doc = json.loads(out.read_text())
+    assert doc["dominant"] == [gait.dominant.real, 0.0]
+    assert doc["multiplier_accuracy"][0] == pytest.approx(gait.dominant_accuracy)
+
+
+def test_command_exit_codes(tmp_path, capsys):
+    out = tmp_path / "s.json"
+    assert main(["stability", "--set", "controller.height_control=false", "--out", str(out)]) == 1
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "fell or diverged" in err[0]
+    assert json.loads(out.read_text())["status"] == "failed"
+    for argv, word in (
+        (["stability", "--step", "-1"], "--step"),
+        (["stability", "--set", "controller.no_such_gain=1"], "no_such_gain"),
+        (["stability", "--scenario", "drop", "--out", str(out)], "controller_kind"),
+        (["stability", "--config", str(tmp_path / "missing.toml")], "missing.toml"),
+    ):
+        assert main(argv) == 2, argv
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and word in err[0], (argv, err)
