@@ -16,7 +16,7 @@ from typing import Any
 
 from .common import Settings, environment, jsonable, print_flush
 
-SECTIONS = ("dynamics", "sim", "mujoco", "memory", "batch")
+SECTIONS = ("dynamics", "sim", "mujoco", "memory", "batch", "gait")
 
 
 def _runner(name: str, settings: Settings, results: dict[str, Any]) -> Callable[[], Any]:
@@ -41,6 +41,10 @@ def _runner(name: str, settings: Settings, results: dict[str, Any]) -> Callable[
         from . import bench_batch
 
         return lambda: bench_batch.run(settings)
+    if name == "gait":
+        from . import bench_gait
+
+        return lambda: bench_gait.run(settings)
     from . import bench_memory
 
     return lambda: bench_memory.run(settings)
