@@ -19,23 +19,26 @@ state on the section (:data:`STATE_COORDINATES`, 27 numbers) is
 What is left out, each measured (``docs/stability.md``): the memory fields of
 :data:`IGNORED_MEMORY`, which the controller overwrites before it next reads them (their
 Jacobian columns are exactly zero); the ground displacements, relaxed to about 1e-18 m by
-the apex; the last step's acceleration (the midpoint scheme's predictor), which moves the
-next apex by less than the map's noise; and the discrete memory (phase, armed, hop count),
-the same at every apex. They are taken from a template apex.
+the apex; the last step's acceleration (the midpoint scheme's predictor): another apex's
+moves the next apex by 2e-7 of the scales, 1/3000 of the map's noise; and the discrete
+memory (phase, armed, hop count), the same at every apex. They are taken from a template
+apex.
 
 :class:`ApexMap` is the map F (batch-capable: a stack of m states runs as one
-:class:`~hopperpin.engine.CompiledBatch` of m hoppers, each stopped at its next apex);
+``CompiledBatch`` of m hoppers, each stopped at its next apex);
 :func:`gait_stability` finds the periodic gait (:func:`hopperpin.stability.find_fixed_point`
 from the apex that ends a long run of the scenario) and its Floquet multipliers
 (:func:`hopperpin.stability.floquet_multipliers`). Both work in the scaled coordinates
 x_j / s_j (:attr:`Coordinate.scale`), so that the residual norm, the difference step and
-the noise bound are dimensionless and balanced across metres, radians and seconds.
+the singularity test are dimensionless and balanced across metres, radians and seconds.
 
 The map's noise. Each evaluation restarts the physics step and the controller's tick at
 the apex; the long run meets the section at any phase of its 10 kHz tick. Ground contact
-begins at a step's end, and the controller's sampled decisions move with the tick, so the
-map depends on that phase: :meth:`ApexMap.noise` measures it, as the spread of F(x) over
-shifted tick phases. The difference step is kept well above it.
+begins at a step's end and the controller samples the state at its ticks, so the next apex
+depends on that phase, by up to 8e-4 of the scales (refining the physics step alone to
+1e-5 s divides it by 7, refining the controller's period too by 66).
+:meth:`ApexMap.phase_samples` measures it, as the spread of F(x) over shifted tick phases;
+the difference step is kept well above it.
 """
 
 from __future__ import annotations
@@ -57,6 +60,7 @@ from .scenarios import RunConfig
 from .stability import (
     FixedPointResult,
     FloquetResult,
+    ReturnMap,
     find_fixed_point,
     floquet_multipliers,
     multiplier_noise,
@@ -131,8 +135,8 @@ STATE_COORDINATES: tuple[Coordinate, ...] = (
     _memory("swing_time", "s", _TIME),
 )
 
-#: Memory fields left out of the state, and why: the controller sets each before it next
-#: reads it, so the next apex does not depend on its value at this one.
+#: Memory fields left out of the state, each with the reason why. The controller sets each
+#: before it next reads it, so the next apex does not depend on its value at this one.
 IGNORED_MEMORY: dict[str, str] = {
     "phase": "flight at every apex (discrete)",
     "hops": "read only to tell the first touchdown from the others (discrete)",
@@ -144,9 +148,9 @@ IGNORED_MEMORY: dict[str, str] = {
     "last_time": "the time of the controller's last call, set by its call at the apex",
 }
 
-#: Default difference step, in units of each coordinate's scale (docs/stability.md): the
-#: dominant multiplier is the same to 0.003 at steps 0.02 to 0.045 and moves by 0.008 at
-#: 0.06 (the map's curvature); at 0.04 the noise's share of its error is about 0.002.
+#: Default difference step, in units of each coordinate's scale. At the paper's gait the
+#: dominant multiplier is within 0.007 of -0.90 at steps 0.03 to 0.05; at 0.01 the map's
+#: noise dominates it (-0.81), from 0.06 on its curvature (-0.907); see docs/stability.md.
 DEFAULT_STEP = 0.04
 #: Tick phases over which :func:`gait_stability` measures the map's noise.
 NOISE_PHASES = 8
@@ -346,7 +350,7 @@ class ApexMap:
         coordinate, shape (n,)."""
         return np.std(self.phase_samples(x, phases), axis=0, ddof=1)
 
-    def scaled(self) -> _ScaledMap:
+    def scaled(self) -> ReturnMap:
         """The same map in the coordinates x_j / s_j, batch-capable."""
         return _ScaledMap(self)
 
