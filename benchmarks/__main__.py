@@ -16,7 +16,7 @@ from typing import Any
 
 from .common import Settings, environment, jsonable, print_flush
 
-SECTIONS = ("dynamics", "sim", "mujoco", "memory", "batch", "envs")
+SECTIONS = ("dynamics", "sim", "mujoco", "memory", "batch", "envs", "gait")
 
 
 def _runner(name: str, settings: Settings, results: dict[str, Any]) -> Callable[[], Any]:
@@ -45,6 +45,10 @@ def _runner(name: str, settings: Settings, results: dict[str, Any]) -> Callable[
         from . import bench_envs
 
         return lambda: bench_envs.run(settings)
+    if name == "gait":
+        from . import bench_gait
+
+        return lambda: bench_gait.run(settings)
     from . import bench_memory
 
     return lambda: bench_memory.run(settings)
