@@ -1,20 +1,28 @@
-"""Convergence and stability of the simulator's time step (semi-implicit Euler).
+"""Convergence and stability of the simulator's time step.
 
-Runs the drop-and-bounce (the robot, joints held by the PD of eq. (21) with
-K_p = 600 N m/rad and the paper's K_d = 4 N m s/rad, dropped flat from an
-ankle height of 0.1 m onto the paper's ground; it lands, bounces clear of the
-ground and lands again within 0.5 s) at several step sizes and prints, for
-each, the hip trajectory's error against a run at a much finer step, the
-observed order of convergence and the cost in microseconds per step. Then it
-finds the largest stable step, from the linearised stance dynamics and by
-bisection on the full simulation.
+1. The accuracy target: the hip over the paper's 10 s at the default step, against
+   a run at an eighth of it, within 1 mm (:func:`paper_accuracy`). The scenario fixes
+   the controller's rate at 10 kHz (``sim.control_period = 1e-4`` s), so the finer run
+   refines the physics of the same sampled-data system. Printed for every integrator,
+   the default (``SimParams().integrator``) marked.
+2. The drop-and-bounce (the robot, joints held by the PD of eq. (21) with
+   K_p = 600 N m/rad and the paper's K_d = 4 N m s/rad, the controller called every
+   step, dropped flat from an ankle height of 0.1 m onto the paper's ground; it
+   lands, bounces clear of the ground and lands again within 0.5 s) at several step
+   sizes, with the default integrator: for each, the hip trajectory's error against
+   a run at a much finer step, the observed order of convergence and the cost in
+   microseconds per step.
+3. The largest stable step: from the linearised stance dynamics (for the
+   semi-implicit Euler step, whose amplification matrix is written out here) and by
+   bisection on the full simulation (default integrator).
 
 Usage (from the repository root)::
 
-    python -m benchmarks.convergence_study          # the full table
+    python -m benchmarks.convergence_study          # the full tables
     python benchmarks/convergence_study.py --quick  # fewer step sizes
 
-The numbers are recorded in docs/convergence.md.
+The numbers are recorded in docs/convergence.md; ``python -m benchmarks`` prints
+part 1 as its ``accuracy`` section.
 """
 
 from __future__ import annotations
@@ -33,8 +41,9 @@ if __package__ in (None, ""):  # run as a script: make the repository importable
 
 from hopperpin import HopperModel, load_model
 from hopperpin.control.passive import JointHold
-from hopperpin.params import GroundParams, SimParams
+from hopperpin.params import INTEGRATORS, GroundParams, SimParams
 from hopperpin.results import SimResult
+from hopperpin.scenarios import get_scenario
 from hopperpin.sim import simulate
 
 #: The drop-and-bounce: initial configuration (x, z, beta, theta1, theta2, theta3).
@@ -49,11 +58,95 @@ DT_REF = 1.25e-5
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
+#: The accuracy target: the paper's 10 s, default step against an eighth of it [m].
+PAPER_DURATION = 10.0
+PAPER_REFINEMENT = 8
+PAPER_TOLERANCE = 1.0e-3
+#: Both runs are compared at the samples they share, every PAPER_SAMPLE seconds.
+PAPER_SAMPLE = 1.0e-3
+
+
+def paper_accuracy(
+    hopper: HopperModel,
+    integrator: str,
+    *,
+    duration: float = PAPER_DURATION,
+    refinement: int = PAPER_REFINEMENT,
+) -> dict[str, float | str | bool]:
+    """Hip of the paper scenario at the default step against a run at ``dt / refinement``.
+
+    Both runs log every PAPER_SAMPLE seconds; the error is the largest distance of the
+    hip from the finer run's over those samples (and at the end).
+
+    Returns:
+        ``dt``, ``fine_dt``, ``max_hip_error_m``, ``final_hip_error_m``, both runs'
+        statuses and wall times [s], and ``within_tolerance``.
+    """
+    dt = SimParams().dt
+    runs = {}
+    for label, step in (("default", dt), ("fine", dt / refinement)):
+        cfg = get_scenario("paper").with_overrides(
+            {
+                "sim.duration": duration,
+                "sim.dt": step,
+                "sim.integrator": integrator,
+                "sim.log_every": round(PAPER_SAMPLE / step),
+            }
+        )
+        runs[label] = cfg.run(hopper)
+    coarse, fine = runs["default"], runs["fine"]
+    n = min(len(coarse), len(fine))
+    if not np.allclose(coarse.t[:n], fine.t[:n], rtol=0.0, atol=1e-9):
+        raise ValueError("the two runs are not sampled at the same times")
+    distance = np.linalg.norm(coarse.hip[:n] - fine.hip[:n], axis=1)
+    worst = float(distance.max())
+    return {
+        "integrator": integrator,
+        "dt": dt,
+        "fine_dt": dt / refinement,
+        "duration": duration,
+        "max_hip_error_m": worst,
+        "final_hip_error_m": float(distance[-1]),
+        "status": coarse.status,
+        "fine_status": fine.status,
+        "wall_s": coarse.record.wall_time,
+        "fine_wall_s": fine.record.wall_time,
+        "within_tolerance": bool(
+            worst <= PAPER_TOLERANCE and coarse.status == fine.status == "completed"
+        ),
+    }
+
+
+def paper_accuracy_table(hopper: HopperModel) -> tuple[str, list[dict[str, float | str | bool]]]:
+    """:func:`paper_accuracy` for every integrator, and its printed table."""
+    default = SimParams().integrator
+    entries = [paper_accuracy(hopper, name) for name in INTEGRATORS]
+    lines = [
+        f"hip over the paper's {PAPER_DURATION:g} s at dt = {SimParams().dt:g} s against "
+        f"dt / {PAPER_REFINEMENT} (controller at 10 kHz); target: within "
+        f"{PAPER_TOLERANCE * 1e3:g} mm",
+        "",
+        f"{'integrator':>26} {'max [mm]':>9} {'final [mm]':>10} {'within':>6}"
+        f" {'status':>18} {'wall [s]':>8} {'fine wall [s]':>13}",
+    ]
+    lines.append("-" * len(lines[-1]))
+    for e in entries:
+        name = str(e["integrator"]) + (" (default)" if e["integrator"] == default else "")
+        lines.append(
+            f"{name:>26} {float(e['max_hip_error_m']) * 1e3:9.3f}"
+            f" {float(e['final_hip_error_m']) * 1e3:10.3f}"
+            f" {'yes' if e['within_tolerance'] else 'NO':>6}"
+            f" {str(e['status']) + '/' + str(e['fine_status']):>18}"
+            f" {float(e['wall_s']):8.2f} {float(e['fine_wall_s']):13.2f}"
+        )
+    return "\n".join(lines), entries
+
 
 def drop_and_bounce(
     hopper: HopperModel, dt: float, *, log_every: int | None = None, kp: float = KP, kd: float = KD
 ) -> SimResult:
-    """The drop-and-bounce at step ``dt``, sampled every SAMPLE s by default."""
+    """The drop-and-bounce at step ``dt`` (default integrator, the controller called every
+    step), sampled every SAMPLE s by default."""
     if log_every is None:
         log_every = round(SAMPLE / dt)
         if not math.isclose(log_every * dt, SAMPLE, rel_tol=1e-9):
@@ -216,12 +309,14 @@ def main(argv: list[str] | None = None) -> int:
     hopper = load_model()
     dts = QUICK_DTS if args.quick else DTS
 
+    print(paper_accuracy_table(hopper)[0])
+    print()
     t0 = time.perf_counter()
     ref = drop_and_bounce(hopper, DT_REF)
     print(
-        f"drop-and-bounce: JointHold(kp={KP:g}, kd={KD:g}), ankle dropped from z = {Q0[1]:g} m,"
-        f" {DURATION:g} s; reference dt = {DT_REF:g} s ({ref.status}, {len(ref.events)} events,"
-        f" {time.perf_counter() - t0:.1f} s)"
+        f"drop-and-bounce ({SimParams().integrator}): JointHold(kp={KP:g}, kd={KD:g}), ankle"
+        f" dropped from z = {Q0[1]:g} m, {DURATION:g} s; reference dt = {DT_REF:g} s"
+        f" ({ref.status}, {len(ref.events)} events, {time.perf_counter() - t0:.1f} s)"
     )
     print(
         "hip position error against the reference, sampled every "
@@ -238,7 +333,7 @@ def main(argv: list[str] | None = None) -> int:
     fit: list[tuple[float, float]] = []
     for dt in dts:
         r = drop_and_bounce(hopper, dt)
-        us = 1e6 * r.meta["wall_time"] / max(r.meta["steps"], 1)
+        us = 1e6 * r.record.wall_time / max(r.record.steps, 1)
         if r.status != "completed":
             print(
                 f"{dt:9.3g} {r.status:>9} {len(r.events):6d} {'-':>12} {'-':>12} {'':>6}"
@@ -265,13 +360,14 @@ def main(argv: list[str] | None = None) -> int:
             f"least-squares order over the converged rows with dt >= {4 * DT_REF:g} s: {slope:.2f}"
         )
     print()
-    print("order: log(e1/e2)/log(dt1/dt2) between consecutive converged rows. For a first-")
-    print("order method it reads a little above 1 because the reference has an error of its")
-    print("own, of the same sign: errors against it go as dt - dt_ref (1.10 expected between")
-    print("2e-4 and 1e-4, 1.22 between 1e-4 and 5e-5); the touchdown instant, quantised to")
-    print("the step, scatters it by about 0.1.")
+    print("order: log(e1/e2)/log(dt1/dt2) between consecutive converged rows; the reference's")
+    print("own error (of the same sign) bends the last rows upwards, and contact instants")
+    print("quantised to the step scatter it.")
     print()
-    print("stability of the stance, linearised about the static state (both points stuck):")
+    print(
+        "stability of the stance, linearised about the static state (both points stuck),"
+        " for the semi-implicit Euler step:"
+    )
     for kp, kd in ((KP, KD), (100.0, 4.0), (1000.0, 4.0), (1000.0, 10.0)):
         lam, h_max = linear_stability(hopper, kp, kd)
         fast = lam[np.argmin(lam.real)]
@@ -281,10 +377,13 @@ def main(argv: list[str] | None = None) -> int:
             f"{fast.imag:+8.0f}j 1/s, slowest decay {slow.real:7.3f}{abs(slow.imag):+7.2f}j 1/s;"
             f" largest stable dt {h_max:.3g} s"
         )
-    h_emp = empirical_stability_limit(hopper, len(ref.events), 2.0e-4, 4.0e-4)
-    print(
-        f"  full simulation, drop-and-bounce (kd = {KD:g}): chatter-free up to dt = {h_emp:.3g} s"
+    h_emp = empirical_stability_limit(hopper, len(ref.events), 1.0e-4, 4.0e-4)
+    reach = (
+        "not chatter-free at 1e-4 s already"
+        if math.isnan(h_emp)
+        else f"chatter-free up to dt = {h_emp:.3g} s"
     )
+    print(f"  full simulation, drop-and-bounce ({SimParams().integrator}, kd = {KD:g}): {reach}")
     print()
     print(
         f"cost at the default dt = {SimParams().dt:g} s: {step_cost(hopper):.1f} us/step "
@@ -303,7 +402,7 @@ def step_cost(hopper: HopperModel, repeats: int = 5) -> float:
     best = math.inf
     for _ in range(repeats):
         r = drop_and_bounce(hopper, dt, log_every=10)
-        best = min(best, r.meta["wall_time"] / r.meta["steps"])
+        best = min(best, r.record.wall_time / r.record.steps)
     return 1e6 * best
 
 
