@@ -1,10 +1,15 @@
-"""hopperpin's benchmark suite: ``python -m benchmarks [--quick] [--out PATH]``.
+"""hopperpin's benchmark suite: ``python -m benchmarks [--quick] [--only ...] [--out PATH]``.
 
-Modules: :mod:`~benchmarks.bench_dynamics` (wrappers vs raw Pinocchio),
-:mod:`~benchmarks.bench_sim` (cost per step, work-precision, profile,
-alternatives), :mod:`~benchmarks.bench_mujoco` (the same robot in MuJoCo, built
-by :mod:`~benchmarks.mujoco_peer`) and :mod:`~benchmarks.bench_memory` (peak
-memory of long logged runs). Shared timing and statistics: :mod:`~benchmarks.common`.
-The time-step study of the drop test is :mod:`benchmarks.convergence_study`, run on its own.
-Results and findings: ``docs/benchmarks.md``.
+Sections, each a module with ``run(settings)``: :mod:`~benchmarks.bench_paper` (the
+paper's 10 s against MuJoCo's C loop, a physics step against Pinocchio's ABA),
+:mod:`~benchmarks.bench_accuracy` (the hip's 1 mm target, from
+:mod:`benchmarks.convergence_study`), :mod:`~benchmarks.bench_batch` (256 hoppers against
+``mujoco.rollout``, and the cost against N and threads), :mod:`~benchmarks.bench_callbacks`
+(Python controllers in the compiled engine), :mod:`~benchmarks.bench_pinocchio`
+(``crba``, ``rnea``, ``aba`` from Python against the robot's size),
+:mod:`~benchmarks.bench_dynamics` (the :mod:`hopperpin.dynamics` wrappers against raw
+Pinocchio), :mod:`~benchmarks.bench_memory` (the preallocated log) and
+:mod:`~benchmarks.bench_startup` (``import hopperpin``, ``hopperpin info``). The MuJoCo
+model of the same hopper: :mod:`~benchmarks.mujoco_peer`. Shared timing and statistics:
+:mod:`~benchmarks.common`. Results and findings: ``docs/benchmarks.md``.
 """

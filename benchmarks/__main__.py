@@ -1,49 +1,36 @@
 """Run the benchmark suite, print its tables and write them as JSON.
 
-python -m benchmarks                 # full suite (~5 min)
-python -m benchmarks --quick         # ~30 s version
-python -m benchmarks --only sim,mujoco --out /tmp/bench.json
+python -m benchmarks                 # full suite (the lead's run; several minutes)
+python -m benchmarks --quick         # shorter runs, fewer rounds: checks that all of it runs
+python -m benchmarks --only paper,batch --out /tmp/bench.json
 """
 
 from __future__ import annotations
 
 import argparse
+import importlib
 import json
+import os
 import time
-from collections.abc import Callable
+from datetime import datetime, timezone
 from pathlib import Path
 from typing import Any
 
 from .common import Settings, environment, jsonable, print_flush
 
-SECTIONS = ("dynamics", "sim", "mujoco", "memory", "batch")
-
-
-def _runner(name: str, settings: Settings, results: dict[str, Any]) -> Callable[[], Any]:
-    if name == "dynamics":
-        from . import bench_dynamics
-
-        return lambda: bench_dynamics.run(settings)
-    if name == "sim":
-        from . import bench_sim
-
-        return lambda: bench_sim.run(settings)
-    if name == "mujoco":
-        from . import bench_mujoco
-
-        def run_mujoco() -> Any:
-            wp = results.get("sim", {}).get("work_precision", {}).get("integrators", {})
-            dt = wp.get("semi_implicit_euler", {}).get("largest_dt_within_1mm")
-            return bench_mujoco.run(settings, dt_within_1mm=dt)
-
-        return run_mujoco
-    if name == "batch":
-        from . import bench_batch
-
-        return lambda: bench_batch.run(settings)
-    from . import bench_memory
-
-    return lambda: bench_memory.run(settings)
+#: Section name -> module (each has ``run(settings) -> dict`` with a ``"table"``).
+SECTIONS = {
+    "paper": "bench_paper",
+    "accuracy": "bench_accuracy",
+    "batch": "bench_batch",
+    "callbacks": "bench_callbacks",
+    "pinocchio": "bench_pinocchio",
+    "dynamics": "bench_dynamics",
+    "memory": "bench_memory",
+    "startup": "bench_startup",
+}
+#: Sections that compare with MuJoCo.
+NEEDS_MUJOCO = ("paper", "batch")
 
 
 def main(argv: list[str] | None = None) -> int:
@@ -53,7 +40,7 @@ def main(argv: list[str] | None = None) -> int:
         description=__doc__,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--quick", action="store_true", help="the ~30 s version")
+    parser.add_argument("--quick", action="store_true", help="shorter runs, fewer rounds")
     parser.add_argument(
         "--out",
         type=Path,
@@ -74,7 +61,8 @@ def main(argv: list[str] | None = None) -> int:
     settings = Settings.make(args.quick, args.seed)
     env = environment()
     print_flush(
-        f"hopperpin benchmarks ({'quick' if args.quick else 'full'}) on "
+        f"hopperpin benchmarks ({'quick' if args.quick else 'full'}), "
+        f"{datetime.now(timezone.utc).isoformat(timespec='seconds')}, on "
         f"{env.get('cpu', env['machine'])}, {env['cpu_count']} CPUs, load "
         f"{env.get('load_average', '?')}; pinocchio {env['pinocchio']}, "
         f"mujoco {env['mujoco']}, numpy {env['numpy']}"
@@ -85,28 +73,39 @@ def main(argv: list[str] | None = None) -> int:
     for name in SECTIONS:
         if name not in chosen:
             continue
-        if name in ("mujoco", "batch") and env["mujoco"] is None:
+        if name in NEEDS_MUJOCO and env["mujoco"] is None:
             print_flush(
                 f"\n== {name}: skipped, mujoco is not installed (pip install 'hopperpin[mujoco]')"
             )
             continue
         t0 = time.perf_counter()
-        results[name] = _runner(name, settings, results)()
+        module = importlib.import_module(f".{SECTIONS[name]}", __package__)
+        results[name] = module.run(settings)
         timings[name] = time.perf_counter() - t0
-        print_flush(f"\n== {name} ({timings[name]:.0f} s)\n")
+        print_flush(f"\n== {name} ({timings[name]:.0f} s, load {_load()})\n")
         print_flush(results[name]["table"])
     total = time.perf_counter() - t_all
     document = {
         "settings": settings,
         "environment": env,
+        "finished": datetime.now(timezone.utc).isoformat(timespec="seconds"),
+        "load_average_end": _load(),
         "seconds": timings,
         "total_seconds": total,
         "results": results,
     }
     args.out.parent.mkdir(parents=True, exist_ok=True)
     args.out.write_text(json.dumps(jsonable(_plain(document)), indent=1) + "\n")
-    print_flush(f"\nwrote {args.out} ({total:.0f} s in all)")
+    print_flush(f"\nwrote {args.out} ({total:.0f} s in all, load at the end {_load()})")
     return 0
+
+
+def _load() -> str:
+    """The 1, 5 and 15 min load averages, or ``?``."""
+    try:
+        return ", ".join(f"{x:.2f}" for x in os.getloadavg())
+    except OSError:
+        return "?"
 
 
 def _plain(obj: Any) -> Any:

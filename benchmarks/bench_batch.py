@@ -1,37 +1,46 @@
-"""Batched runs (:mod:`hopperpin.batch`) against ``mujoco.rollout``, per hopper-step.
+"""Batches of the paper's hopper against ``mujoco.rollout``, and how their cost grows.
 
-For N = 16, 64 and 256 hoppers at dt = 1e-4 s (the ``drop`` pose, both foot
-points pressing, as in ``bench_mujoco.rollout_batch``), alternated rounds of:
+1. **256 hoppers with the paper's controller** (``BatchSimulator(hopper,
+   [cfg.build_controller(hopper) for ...], cfg.ground, sim=cfg.sim,
+   dynamics="parallel")`` on the paper scenario, one thread per core), alternated
+   with ``mujoco.rollout`` of 256 trajectories of the same hopper (the peer model of
+   :mod:`benchmarks.mujoco_peer`) on 2 threads, and on 1 for context, per hopper-step
+   (per trajectory-step). The rollout takes open-loop controls: the torques that hold
+   the joints against gravity at the initial state, as the peer's controls. Both sides
+   start from the paper's initial state (sole about 0.3 m above the ground):
 
-* hopperpin's :class:`~hopperpin.batch.BatchSimulator` with the joint-hold PD
-  computed vectorised (:class:`~hopperpin.batch.BatchJointHold`), the ABA by a
-  loop of ``pin.aba`` and by ``pin.abaInParallel`` on 1 and 2 threads;
-* ``mujoco.rollout`` of N trajectories (open-loop holding torques, the
-  peer model of :mod:`benchmarks.mujoco_peer`) on 1 and 2 threads;
-* at N = 16 and 256, the batch with one :class:`HoppingController` per hopper
-  (``paper`` scenario), whose Python loop over the controllers MuJoCo's
-  rollout has no counterpart of.
+   * the first 0.4 s, drop, touchdown and stance, where both sides do the same thing
+     (the rollout's hopper lands too; its controls hold no gait, so after the landing it
+     falls over). hopperpin's side is timed as a user runs it, ``run(q0s)`` (the log
+     every 10 steps, the hop records and the 256 results with their derived
+     channels), and as ``run(q0s, derived=False)``;
+   * a longer run (2 s, 0.8 s in the quick suite), logging nearly off
+     (``log_every`` huge, as in a sweep), against the rollout over as many steps, in
+     pieces of 4000 steps that each continue from the last state (the rollout's state
+     output for 256 x 4000 steps is 106 MB).
 
-Seconds per hopper-step (per trajectory-step for MuJoCo), median and IQR over
-rounds, and per-round ratios to the best MuJoCo side. Pinocchio's OpenMP
-threads spin while waiting, and ``OMP_WAIT_POLICY`` is read when the OpenMP
-runtime starts, so the whole measurement runs twice, each in its own process:
-with the variable unset and with ``OMP_WAIT_POLICY=passive``. A profile of
-the N = 256 step (the ABA alone, the rest) says what limits it.
+   Target: at most 1.0x the rollout on 2 threads.
+
+2. **How the cost grows**: per hopper-step against N (1 to 4096 hoppers) and threads
+   (1, 2), with :class:`hopperpin.engine.CompiledBatch` and logging nearly off. The
+   hoppers start from states of the paper's gait spread over 2 s of it (hop 5 on),
+   so that at every N the batch averages over the gait's phases; each case runs about
+   the same number of hopper-steps. All cases alternate in the same rounds, and every
+   ratio is to N = 1 on 1 thread.
 """
 
 from __future__ import annotations
 
-import json
-import os
-import subprocess
-import sys
 import time
-from dataclasses import replace
-from pathlib import Path
 from typing import Any
 
 import numpy as np
+
+from hopperpin import load_model
+from hopperpin.batch import BatchSimulator
+from hopperpin.engine import CompiledBatch
+from hopperpin.model import HopperModel
+from hopperpin.recording import HopperState, allocate_log
 
 from .common import (
     Settings,
@@ -39,333 +48,288 @@ from .common import (
     compare_callables,
     format_table,
     median_ratio_text,
-    us,
+    paper_config,
+    us_text,
 )
+from .mujoco_peer import MujocoPeer, import_mujoco
 
 DT = 1.0e-4
-SIZES = (16, 64, 256)
-HOPPING_SIZES = (16, 256)
-POLICIES = ("unset", "passive")
-#: The side every ratio is taken against: MuJoCo's rollout on 2 threads, the faster one.
-BASELINE = "mujoco_2"
+N_HOPPERS = 256
+FIRST = 0.4
+#: Steps per rollout call (its state output is N x PIECE x 13 doubles).
+PIECE = 4000
+SIZES = (1, 4, 16, 64, 256, 1024, 4096)
+THREADS = (1, 2)
+#: The side every ratio of part 1 is taken against.
+BASELINE = "mujoco.rollout, 2 threads"
+#: Logging nearly off: sample 0 and the final state only.
+NO_LOG = 10**9
 
 
-def _batch_pd(hopper: Any, n: int, dynamics: str, threads: int) -> Any:
-    from hopperpin.batch import BatchJointHold, BatchSimulator
-    from hopperpin.scenarios import get_scenario
+class Rollout:
+    """Self-timing ``mujoco.rollout`` of n identical trajectories from the paper's state."""
 
-    cfg = get_scenario("drop")
-    c = cfg.controller
-    ctrl = BatchJointHold(n, kp=c.flight_kp, kd=c.flight_kd)
-    sim = replace(cfg.sim, dt=DT)
-    batch = BatchSimulator(hopper, ctrl, cfg.ground, sim, threads, dynamics=dynamics, n=n)
-    rng = np.random.default_rng(n)
-    q0s = np.tile(np.array(cfg.initial.q), (n, 1))
-    q0s[:, 1] += rng.uniform(-0.005, 0.005, n)
-    q0s[:, 3:] += rng.uniform(-0.02, 0.02, (n, 3))
-    return batch, q0s
+    def __init__(self, hopper: HopperModel, n: int, steps: int, nthread: int) -> None:
+        mujoco = import_mujoco()
+        from mujoco import rollout
 
+        cfg = paper_config(FIRST)
+        peer = MujocoPeer(hopper, cfg.ground, DT)
+        self.model = peer.model
+        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        peer.reset(np.array(cfg.initial.q))
+        state = np.empty(mujoco.mj_stateSize(self.model, spec))
+        mujoco.mj_getState(self.model, peer.data, state, spec)
+        self.initial = np.tile(state, (n, 1))
+        piece = min(PIECE, steps)
+        if steps % piece:
+            raise ValueError(f"{steps} steps are not whole pieces of {piece}")
+        self.pieces = steps // piece
+        # Open loop: the torques holding the joints against gravity at the start.
+        self.control = np.tile(peer.data.qfrc_bias[3:], (n, piece, 1))
+        self.out = np.empty((n, piece, state.size))
+        self.datas = [mujoco.MjData(self.model) for _ in range(nthread)]
+        self.roller = rollout.Rollout(nthread=nthread)
+        self.roller.rollout(self.model, self.datas, self.initial[:2], self.control[:2, :10])
+        self.hopper_steps = n * steps
 
-def _batch_hopping(hopper: Any, n: int, dynamics: str, threads: int) -> Any:
-    from hopperpin.batch import BatchSimulator
-    from hopperpin.control.hopping import HoppingController
-    from hopperpin.scenarios import get_scenario
-
-    cfg = get_scenario("paper")
-    speeds = np.linspace(0.0, 1.5, n)
-    ctrls = [
-        HoppingController(hopper, replace(cfg.controller, desired_speed=float(s)), cfg.flight_plan)
-        for s in speeds
-    ]
-    sim = replace(cfg.sim, dt=DT)
-    batch = BatchSimulator(hopper, ctrls, cfg.ground, sim, threads, dynamics=dynamics)
-    return batch, np.tile(np.array(cfg.initial.q), (n, 1))
-
-
-def _stepper(batch: Any, q0s: np.ndarray, steps: int) -> Any:
-    """A self-timing callable: seconds per hopper-step over ``steps`` steps from q0s."""
-
-    def go() -> float:
-        batch.reset(q0s)
-        step = batch.step
+    def __call__(self) -> float:
+        """Seconds per trajectory-step."""
+        start = self.initial
         t0 = time.perf_counter()
-        for _ in range(steps):
-            step()
-        return (time.perf_counter() - t0) / (steps * batch.n)
+        for _ in range(self.pieces):
+            self.roller.rollout(self.model, self.datas, start, self.control, state=self.out)
+            start = self.out[:, -1].copy()
+        wall = time.perf_counter() - t0
+        if not np.all(np.isfinite(self.out)):
+            raise RuntimeError("mujoco.rollout went non-finite")
+        return wall / self.hopper_steps
 
-    return go
-
-
-def _rollout(hopper: Any, n: int, nthread: int, steps: int) -> Any:
-    """A self-timing ``mujoco.rollout`` of n trajectories: seconds per trajectory-step."""
-    import mujoco
-    from mujoco import rollout
-
-    from hopperpin.scenarios import get_scenario
-
-    from .mujoco_peer import MujocoPeer
-
-    cfg = get_scenario("drop")
-    peer = MujocoPeer(hopper, cfg.ground, DT)
-    m = peer.model
-    rng = np.random.default_rng(n)
-    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    states = np.zeros((n, mujoco.mj_stateSize(m, spec)))
-    q0 = np.array(cfg.initial.q)
-    for k in range(n):
-        q = q0.copy()
-        q[1] += rng.uniform(-0.005, 0.005)
-        q[3:] += rng.uniform(-0.02, 0.02, 3)
-        peer.reset(q)
-        mujoco.mj_getState(m, peer.data, states[k], spec)
-    peer.reset(q0)
-    control = np.tile(peer.data.qfrc_bias[3:], (n, steps, 1))
-    datas = [mujoco.MjData(m) for _ in range(nthread)]
-    roller = rollout.Rollout(nthread=nthread)
-    roller.rollout(m, datas, states[:2], control[:2, :10])  # warm-up
-
-    def go() -> float:
-        t0 = time.perf_counter()
-        roller.rollout(m, datas, states, control)
-        return (time.perf_counter() - t0) / (n * steps)
-
-    return go
+    def close(self) -> None:
+        """Stop its threads."""
+        self.roller.close()
 
 
-def _profile(hopper: Any, n: int, rounds: int) -> dict[str, Any]:
-    """Seconds per hopper-step of the whole step and of the ABA alone, N = n."""
-    import pinocchio as pin
+class Batch:
+    """Self-timing ``BatchSimulator.run`` of 256 paper controllers: seconds per hopper-step."""
 
-    out: dict[str, Any] = {}
-    for threads in (1, 2):
-        batch, q0s = _batch_pd(hopper, n, "parallel", threads)
-        batch.reset(q0s)
-        for _ in range(50):
-            batch.step()
-        q, v, tau, a, pool = batch.q, batch.v, batch._Q, batch.a, batch.pool
-        model, data = hopper.model, hopper.create_data()
-
-        def aba_only(q=q, v=v, tau=tau, a=a, pool=pool, threads=threads, reps=200) -> float:
-            t0 = time.perf_counter()
-            for _ in range(reps):
-                pin.abaInParallel(threads, pool, q.T, v.T, tau.T, a.T)
-            return (time.perf_counter() - t0) / (reps * n)
-
-        def step_only(batch=batch, reps=200) -> float:
-            step = batch.step
-            t0 = time.perf_counter()
-            for _ in range(reps):
-                step()
-            return (time.perf_counter() - t0) / (reps * n)
-
-        def aba_loop(q=q, v=v, tau=tau, a=a, model=model, data=data, reps=200) -> float:
-            aba = pin.aba
-            t0 = time.perf_counter()
-            for _ in range(reps // 10):
-                for i in range(n):
-                    a[i] = aba(model, data, q[i], v[i], tau[i])
-            return (time.perf_counter() - t0) / (reps // 10 * n)
-
-        comp = compare_callables(
-            {"step": step_only, "aba_parallel": aba_only, "aba_loop": aba_loop},
-            rounds,
-            baseline="step",
+    def __init__(self, hopper: HopperModel, duration: float, **overrides: Any) -> None:
+        cfg = paper_config(duration, **overrides)
+        controllers = [cfg.build_controller(hopper) for _ in range(N_HOPPERS)]
+        self.batch = BatchSimulator(
+            hopper, controllers, cfg.ground, sim=cfg.sim, dynamics="parallel"
         )
-        out[str(threads)] = comp.per_call
-    return out
+        self.q0s = np.tile(np.array(cfg.initial.q), (N_HOPPERS, 1))
+        self.hopper_steps = N_HOPPERS * cfg.sim.n_steps
+        self.statuses: set[str] = set()
+        self.hops: set[int] = set()
+
+    def timer(self, derived: bool) -> Any:
+        """The run with or without the derived channels."""
+
+        def go() -> float:
+            t0 = time.perf_counter()
+            results = self.batch.run(self.q0s, derived=derived)
+            wall = time.perf_counter() - t0
+            self.statuses.update(r.status for r in results)
+            self.hops.update(len(r.hops) for r in results)
+            return wall / self.hopper_steps
+
+        return go
 
 
-def measure(settings: Settings) -> dict[str, Any]:
-    """Everything, in this process (its OpenMP wait policy fixed at start)."""
-    from hopperpin import load_model
-
-    hopper = load_model()
-    rounds = 5 if settings.quick else 11
-    out: dict[str, Any] = {
-        "omp_wait_policy": os.environ.get("OMP_WAIT_POLICY", "unset"),
-        "rounds": rounds,
-        "sizes": {},
-    }
-    for n in SIZES:
-        steps = max(20, (8000 if settings.quick else 20000) // n)
-        cases = {
-            "loop": _stepper(*_batch_pd(hopper, n, "loop", 1), steps),
-            "parallel_1": _stepper(*_batch_pd(hopper, n, "parallel", 1), steps),
-            "parallel_2": _stepper(*_batch_pd(hopper, n, "parallel", 2), steps),
-            "mujoco_1": _rollout(hopper, n, 1, steps),
-            "mujoco_2": _rollout(hopper, n, 2, steps),
-        }
-        if n in HOPPING_SIZES:
-            h_steps = max(10, steps // 8)
-            cases["hopping_parallel_1"] = _stepper(
-                *_batch_hopping(hopper, n, "parallel", 1), h_steps
-            )
-            cases["hopping_parallel_2"] = _stepper(
-                *_batch_hopping(hopper, n, "parallel", 2), h_steps
-            )
-            cases["hopping_loop"] = _stepper(*_batch_hopping(hopper, n, "loop", 1), h_steps)
+def _against(
+    settings: Settings, hopper: HopperModel, name: str, duration: float, rounds: int
+) -> tuple[dict[str, Any], str]:
+    overrides = {} if name == "first" else {"sim.log_every": NO_LOG}
+    side = Batch(hopper, duration, **overrides)
+    steps = round(duration / DT)
+    cases: dict[str, Any] = {}
+    if name == "first":
+        cases["BatchSimulator.run"] = side.timer(True)
+    cases["BatchSimulator.run, derived=False"] = side.timer(False)
+    context = name == "first" and not settings.quick
+    rollouts = {t: Rollout(hopper, N_HOPPERS, steps, t) for t in ((2, 1) if context else (2,))}
+    cases[BASELINE] = rollouts[2]
+    if context:
+        cases["mujoco.rollout, 1 thread"] = rollouts[1]
+    try:
         comp = compare_callables(cases, rounds, baseline=BASELINE)
-        out["sizes"][str(n)] = {
-            "steps_per_round": steps,
-            "samples": comp.per_call,
-            "ratio_samples": {
-                k: [a / b for a, b in zip(comp.per_call[k], comp.per_call[BASELINE], strict=True)]
-                for k in cases
-            },
-        }
-    out["profile_256"] = _profile(hopper, 256, rounds)
+    finally:
+        for r in rollouts.values():
+            r.close()
+    entry = {
+        "duration": duration,
+        "steps": steps,
+        "rounds": rounds,
+        "threads": side.batch.num_threads,
+        "log_every": side.batch.params.log_every,
+        "statuses": sorted(side.statuses),
+        "hops": sorted(side.hops),
+        "s_per_hopper_step": {k: comp.stats(k) for k in cases},
+        "ratio_to_rollout_2": {k: comp.ratio(k) for k in cases},
+    }
+    table = format_table(
+        ("side", "us per hopper-step, median [IQR]", f"/ {BASELINE}"),
+        [
+            (k, us_text(entry["s_per_hopper_step"][k]), median_ratio_text(v))
+            for k, v in entry["ratio_to_rollout_2"].items()
+        ],
+        title=(
+            f"{N_HOPPERS} hoppers, paper controller, {duration:g} s at dt = {DT:g} s "
+            f"({', '.join(map(str, entry['hops']))} complete hops each; hopperpin on "
+            f"{entry['threads']} threads, log every {entry['log_every']} steps; {rounds} "
+            f"alternated rounds; statuses {', '.join(entry['statuses'])})"
+        ),
+    )
+    return entry, table
+
+
+def against_rollout(settings: Settings, hopper: HopperModel) -> dict[str, Any]:
+    """Part 1: 256 hoppers against ``mujoco.rollout``, the first 0.4 s and a longer run."""
+    out: dict[str, Any] = {"n": N_HOPPERS, "dt": DT, "runs": {}}
+    plans = (
+        ("first", FIRST, 2 if settings.quick else 5),
+        ("longer", 0.8 if settings.quick else 2.0, 2 if settings.quick else 3),
+    )
+    tables = []
+    for name, duration, rounds in plans:
+        out["runs"][name], table = _against(settings, hopper, name, duration, rounds)
+        tables.append(table)
+    first = out["runs"]["first"]["ratio_to_rollout_2"]["BatchSimulator.run"]
+    out["meets_target"] = first.median <= 1.0
+    tables.append(
+        f"target: BatchSimulator.run at most 1.0x {BASELINE} over the first {FIRST:g} s: "
+        f"{median_ratio_text(first)}, " + ("met" if out["meets_target"] else "NOT met")
+    )
+    out["table"] = "\n\n".join(tables)
     return out
 
 
-def _child(policy: str, quick: bool) -> dict[str, Any]:
-    env = dict(os.environ)
-    env.pop("OMP_WAIT_POLICY", None)
-    if policy != "unset":
-        env["OMP_WAIT_POLICY"] = policy
-    cmd = [sys.executable, "-m", "benchmarks.bench_batch", "--child"]
-    if quick:
-        cmd.append("--quick")
-    done = subprocess.run(
-        cmd,
-        env=env,
-        cwd=Path(__file__).resolve().parents[1],
-        capture_output=True,
-        text=True,
-        check=True,
+def gait_pool(hopper: HopperModel, count: int) -> list[HopperState]:
+    """``count`` states of one hopper's paper gait, evenly over 2 s from t = 2 s."""
+    cfg = paper_config(100.0, **{"sim.log_every": NO_LOG})
+    batch = CompiledBatch(hopper, cfg.sim)
+    batch.add(cfg.build_controller(hopper), cfg.ground)
+    batch.reset(0, np.array(cfg.initial.q), np.array(cfg.initial.v))
+    batch.advance(round(2.0 / DT))
+    spacing = round(2.0 / DT / count)
+    pool = []
+    for _ in range(count):
+        batch.advance(spacing)
+        s = batch.snapshot(0)
+        pool.append(
+            HopperState(
+                t=s["t"],
+                q=tuple(s["q"]),
+                v=tuple(s["v"]),
+                a=tuple(s["a"]),
+                ground=tuple(s["ground"]),
+                controller=batch.memory(0),
+            )
+        )
+    return pool
+
+
+class Scaled:
+    """N hoppers of the paper's controller in the compiled engine, started on the gait."""
+
+    def __init__(self, hopper: HopperModel, n: int, steps: int, pool: list[HopperState]):
+        cfg = paper_config(100.0, **{"sim.log_every": NO_LOG})
+        self.batch = CompiledBatch(hopper, cfg.sim)
+        for _ in range(n):
+            self.batch.add(cfg.build_controller(hopper), cfg.ground)
+        self.log = allocate_log(cfg.sim, n)
+        self.starts = [pool[i * len(pool) // n] for i in range(n)]
+        self.n, self.steps = n, steps
+        self.stopped_early = 0
+
+    def timer(self, threads: int) -> Any:
+        """A self-timing run on ``threads`` threads: seconds per hopper-step."""
+
+        def go() -> float:
+            for i, state in enumerate(self.starts):
+                self.batch.set_state(i, state)
+            t0 = time.perf_counter()
+            outcomes = self.batch.run(self.log, num_threads=threads, steps=self.steps)
+            wall = time.perf_counter() - t0
+            taken = sum(stop.step for stop, _, _ in outcomes)
+            self.stopped_early += sum(stop.step < self.steps for stop, _, _ in outcomes)
+            return wall / taken
+
+        return go
+
+
+def scaling(settings: Settings, hopper: HopperModel) -> dict[str, Any]:
+    """Part 2: per hopper-step against N and threads."""
+    budget = 2**16 if settings.quick else 2**18
+    rounds = 3 if settings.quick else 5
+    pool = gait_pool(hopper, 256)
+    cases: dict[str, Any] = {}
+    built: dict[int, Scaled] = {}
+    for n in SIZES:
+        built[n] = Scaled(hopper, n, max(16, budget // n), pool)
+        for threads in THREADS:
+            cases[f"N={n}, {threads} thread{'s' if threads > 1 else ''}"] = built[n].timer(threads)
+    baseline = "N=1, 1 thread"
+    comp = compare_callables(cases, rounds, baseline=baseline)
+    out: dict[str, Any] = {
+        "hopper_steps_per_case": budget,
+        "rounds": rounds,
+        "steps_per_hopper": {str(n): s.steps for n, s in built.items()},
+        "stopped_early": {str(n): s.stopped_early for n, s in built.items()},
+        "s_per_hopper_step": {},
+        "ratio_to_n1_t1": {},
+        "two_over_one_thread": {},
+    }
+    rows = []
+    for n in SIZES:
+        per: dict[str, Stats] = {}
+        for threads in THREADS:
+            key = f"N={n}, {threads} thread{'s' if threads > 1 else ''}"
+            per[str(threads)] = comp.stats(key)
+            out["ratio_to_n1_t1"][key] = comp.ratio(key)
+        two = comp.ratio(f"N={n}, 2 threads", f"N={n}, 1 thread")
+        out["s_per_hopper_step"][str(n)] = per
+        out["two_over_one_thread"][str(n)] = two
+        rows.append(
+            (
+                n,
+                built[n].steps,
+                us_text(per["1"]),
+                median_ratio_text(out["ratio_to_n1_t1"][f"N={n}, 1 thread"]),
+                us_text(per["2"]),
+                median_ratio_text(out["ratio_to_n1_t1"][f"N={n}, 2 threads"]),
+                median_ratio_text(two),
+            )
+        )
+    early = sum(out["stopped_early"].values())
+    out["table"] = format_table(
+        (
+            "N",
+            "steps each",
+            "1 thread [us/hopper-step]",
+            "/ N=1, 1 thread",
+            "2 threads [us/hopper-step]",
+            "/ N=1, 1 thread",
+            "2 threads / 1",
+        ),
+        rows,
+        title=(
+            f"Cost per hopper-step against N and threads (paper controller, started on "
+            f"the gait, logging nearly off; about {budget} hopper-steps per case, "
+            f"{rounds} alternated rounds; hoppers that stopped early: {early})"
+        ),
     )
-    return json.loads(done.stdout.strip().splitlines()[-1])
-
-
-LABELS = {
-    "loop": "PD, loop of pin.aba",
-    "parallel_1": "PD, abaInParallel 1 thread",
-    "parallel_2": "PD, abaInParallel 2 threads",
-    "mujoco_1": "mujoco.rollout 1 thread",
-    "mujoco_2": "mujoco.rollout 2 threads",
-    "hopping_parallel_1": "hopping controllers, abaInParallel 1",
-    "hopping_parallel_2": "hopping controllers, abaInParallel 2",
-    "hopping_loop": "hopping controllers, loop of pin.aba",
-}
-
-
-def _merged(passes: list[dict[str, Any]], key: str) -> dict[str, dict[str, Stats]]:
-    """Per size and case, Stats over the rounds of every pass of one policy."""
-    out: dict[str, dict[str, Stats]] = {}
-    for n in passes[0]["sizes"]:
-        cases = passes[0]["sizes"][n][key]
-        out[n] = {c: Stats.of([x for p in passes for x in p["sizes"][n][key][c]]) for c in cases}
     return out
 
 
 def run(settings: Settings) -> dict[str, Any]:
-    """Both wait policies, each in its own processes; the tables and the fastest setting.
-
-    The processes run in the order unset, passive (quick) or unset, passive,
-    passive, unset (full), and each policy's rounds are pooled over its processes.
-    """
-    from .common import jsonable
-
-    order = POLICIES if settings.quick else POLICIES + POLICIES[::-1]
-    passes: dict[str, list[dict[str, Any]]] = {p: [] for p in POLICIES}
-    for policy in order:
-        passes[policy].append(_child(policy, settings.quick))
-    out: dict[str, Any] = {"order": list(order), "baseline": BASELINE, "policies": {}}
-    rows = []
-    for policy in POLICIES:
-        per = _merged(passes[policy], "samples")
-        ratio = _merged(passes[policy], "ratio_samples")
-        profile = {
-            threads: {
-                name: Stats.of([x for p in passes[policy] for x in p["profile_256"][threads][name]])
-                for name in passes[policy][0]["profile_256"][threads]
-            }
-            for threads in passes[policy][0]["profile_256"]
-        }
-        out["policies"][policy] = {
-            "s_per_hopper_step": per,
-            "ratio_to_mujoco_2": ratio,
-            "profile_256": profile,
-            "rounds": sum(p["rounds"] for p in passes[policy]),
-        }
-        for n in per:
-            for case in per[n]:
-                rows.append(
-                    (
-                        policy,
-                        n,
-                        LABELS[case],
-                        _us_text(per[n][case]),
-                        median_ratio_text(ratio[n][case]),
-                    )
-                )
-    table = format_table(
-        ("OMP_WAIT_POLICY", "N", "side", "us per hopper-step [IQR]", "/ rollout 2 threads"),
-        rows,
-        title=(
-            f"Batched runs at dt = {DT:g} s (drop pose), alternated rounds, processes "
-            + ", ".join(order)
-        ),
-    )
-    prof_rows = []
-    for policy in POLICIES:
-        for threads, part in out["policies"][policy]["profile_256"].items():
-            step = part["step"].median
-            aba = part["aba_parallel"].median
-            loop = part["aba_loop"].median
-            prof_rows.append(
-                (policy, threads, us(step), us(aba), f"{aba / step:.0%}", us(step - aba), us(loop))
-            )
-    prof = format_table(
-        (
-            "OMP_WAIT_POLICY",
-            "threads",
-            "step [us/hopper]",
-            "abaInParallel alone",
-            "share",
-            "rest",
-            "loop of pin.aba",
-        ),
-        prof_rows,
-        title="Profile of the N = 256 step (PD, abaInParallel)",
-    )
-    best = min(
-        (out["policies"][policy]["s_per_hopper_step"]["256"][case].median, policy, case)
-        for policy in POLICIES
-        for case in ("loop", "parallel_1", "parallel_2")
-    )
-    out["best_at_256"] = {"s_per_hopper_step": best[0], "policy": best[1], "case": best[2]}
-    out["table"] = (
-        table
-        + "\n\n"
-        + prof
-        + f"\nfastest at N = 256: {LABELS[best[2]]} with OMP_WAIT_POLICY {best[1]}"
-    )
-    return jsonable(out)
-
-
-def _us_text(stats: Stats) -> str:
-    """Median [q1, q3] of seconds, in microseconds."""
-    return f"{us(stats.median)} [{us(stats.q1)}, {us(stats.q3)}]"
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``--child``: measure in this process and print JSON; otherwise run both policies."""
-    import argparse
-
-    from .common import jsonable
-
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.bench_batch")
-    parser.add_argument("--child", action="store_true")
-    parser.add_argument("--quick", action="store_true")
-    args = parser.parse_args(argv)
-    settings = Settings.make(args.quick)
-    if args.child:
-        print(json.dumps(jsonable(measure(settings))), flush=True)
-        return 0
-    result = run(settings)
-    print(result["table"])
-    return 0
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())
+    """Both parts; returns the results and the printed tables."""
+    hopper = load_model()
+    parts = {
+        "against_rollout": against_rollout(settings, hopper),
+        "scaling": scaling(settings, hopper),
+    }
+    parts["table"] = "\n\n".join(p["table"] for p in parts.values())
+    return parts

@@ -1,7 +1,10 @@
 """Memory of a long run logged every step: is the log preallocated, what does a sample cost?
 
-Each run happens in a fresh subprocess (``python -m benchmarks.bench_memory
---child DURATION LOG_EVERY``), so that peaks do not mix. The child reports:
+The stepping loop writes into the arrays :func:`hopperpin.recording.allocate_log`
+allocates for the whole run before the first step; the engine's threads step while
+the Python side polls them and calls the progress callback about every 50 ms. Each
+run happens in a fresh subprocess (``python -m benchmarks.bench_memory --child
+DURATION LOG_EVERY``), so that peaks do not mix. The child reports:
 
 * the peak resident set after the run (``VmHWM`` of ``/proc/self/status``:
   unlike ``getrusage().ru_maxrss``, Linux does not carry it over from the
@@ -9,10 +12,11 @@ Each run happens in a fresh subprocess (``python -m benchmarks.bench_memory
   loaded, nothing run);
 * ``VmData`` (the allocated heap) and ``VmRSS`` (the part of it in use) read
   from ``/proc/self/status`` at the progress callbacks during the stepping
-  loop. A preallocated log shows as ``VmData`` reaching its full size at the
-  first callback and staying flat, while ``VmRSS`` climbs to it as the zeroed
-  pages of the log are first written; a log that grew would make ``VmData``
-  grow as well.
+  loop. A preallocated log shows as ``VmData`` holding the log's size (computed
+  from :data:`hopperpin.recording.LOOP_CHANNELS`) at the first callback and staying
+  flat, while ``VmRSS`` climbs as the zeroed pages of the log are first written; a
+  log that grew would make ``VmData`` grow as well. A run too short for two
+  callbacks inside its loop has no such reading (``n/a``).
 
 Bytes per logged sample = (peak of the long run - peak of the short run) /
 (difference in samples), against the sum of the item sizes of every channel
@@ -56,6 +60,24 @@ def bytes_per_sample_expected() -> int:
             for shape, dtype, *_ in CHANNELS.values()
         )
     )
+
+
+def log_bytes(duration: float, log_every: int) -> int:
+    """Bytes :func:`hopperpin.recording.allocate_log` allocates for one such run."""
+    from hopperpin.recording import LOOP_CHANNELS, log_capacity
+    from hopperpin.results import CHANNELS
+    from hopperpin.scenarios import get_scenario
+
+    sim = (
+        get_scenario("paper")
+        .with_overrides({"sim.duration": duration, "sim.log_every": log_every})
+        .sim
+    )
+    per_sample = sum(
+        np.dtype(CHANNELS[name][1]).itemsize * int(np.prod(CHANNELS[name][0], dtype=int))
+        for name in LOOP_CHANNELS
+    )
+    return per_sample * log_capacity(sim)
 
 
 def child(duration: float, log_every: int) -> dict[str, Any]:
@@ -112,14 +134,15 @@ def _spawn(duration: float, log_every: int) -> dict[str, Any]:
     return json.loads(out.stdout.strip().splitlines()[-1])
 
 
-def _flatness(run: dict[str, Any]) -> dict[str, float]:
-    """Heap reserved before the loop's first step, and heap and RSS growth over the loop [KiB].
+def _flatness(run: dict[str, Any]) -> dict[str, float] | None:
+    """Heap added by the first callback in the loop, and heap and RSS growth over the loop
+    [KiB]; None if fewer than two callbacks came inside the loop.
 
     The last callback (fraction 1) comes after the loop and is left out.
     """
     trace = run["trace"]
-    if len(trace) < 2:
-        return {"vmdata_at_start_kib": 0.0, "vmdata_growth_kib": 0.0, "rss_growth_kib": 0.0}
+    if len(trace) < 3:
+        return None
     return {
         "vmdata_at_start_kib": float(trace[0][2] - run["vmdata_before_kib"]),
         "vmdata_growth_kib": float(trace[-2][2] - trace[0][2]),
@@ -129,7 +152,7 @@ def _flatness(run: dict[str, Any]) -> dict[str, float]:
 
 def run(settings: Settings) -> dict[str, Any]:
     """A long run logged every step against a 1 s run; returns results and the table."""
-    long_s = 5.0 if settings.quick else 60.0
+    long_s = 10.0 if settings.quick else 60.0
     runs = {"short": _spawn(1.0, 1), "long": _spawn(long_s, 1)}
     short, long_ = runs["short"], runs["long"]
     d_samples = long_["samples"] - short["samples"]
@@ -143,18 +166,27 @@ def run(settings: Settings) -> dict[str, Any]:
         "bytes_per_sample_channels": expected,
         "result_bytes_per_sample": long_["result_array_bytes"] / long_["samples"],
         "stepping_loop_growth": flat,
+        "log_bytes": {k: log_bytes(r["duration"], r["log_every"]) for k, r in runs.items()},
     }
+    long_flat = flat["long"]
+    out["heap_flat"] = long_flat is not None and long_flat["vmdata_growth_kib"] == 0.0
     rows = []
     for name, r in runs.items():
+        f = flat[name]
+
+        def mib(key: str, digits: int, f: dict[str, float] | None = f) -> str:
+            return "n/a" if f is None else f"{f[key] / 1024:.{digits}f}"
+
         rows.append(
             (
                 f"{r['duration']:g} s, log_every=1 ({r['samples']} samples)",
                 f"{r['rss_before_kib'] / 1024:.1f}",
                 f"{r['peak_rss_kib'] / 1024:.1f}",
+                f"{out['log_bytes'][name] / 2**20:.1f}",
+                mib("vmdata_at_start_kib", 1),
+                mib("vmdata_growth_kib", 2),
+                mib("rss_growth_kib", 1),
                 f"{r['result_array_bytes'] / 2**20:.1f}",
-                f"{flat[name]['vmdata_at_start_kib'] / 1024:.1f}",
-                f"{flat[name]['vmdata_growth_kib'] / 1024:.2f}",
-                f"{flat[name]['rss_growth_kib'] / 1024:.1f}",
             )
         )
     table = format_table(
@@ -162,13 +194,17 @@ def run(settings: Settings) -> dict[str, Any]:
             "run (paper scenario)",
             "RSS before [MiB]",
             "peak RSS [MiB]",
-            "result arrays [MiB]",
-            "heap reserved before step 1 [MiB]",
+            "log allocated [MiB]",
+            "heap added by the first callback [MiB]",
             "heap growth in loop [MiB]",
             "RSS growth in loop [MiB]",
+            "result arrays [MiB]",
         ),
         rows,
-        title="Memory of a run logged every step (each run in its own process)",
+        title=(
+            "Memory of a run logged every step (each run in its own process; heap flat over "
+            f"the long run's loop: {'yes' if out['heap_flat'] else 'NO'})"
+        ),
     )
     table += (
         f"\nbytes per logged sample: {per_sample:.0f} measured (peak difference), "

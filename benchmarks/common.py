@@ -14,9 +14,7 @@ import gc
 import math
 import os
 import platform
-import statistics
 import sys
-import time
 import timeit
 from collections.abc import Callable, Sequence
 from dataclasses import asdict, dataclass, field
@@ -194,18 +192,6 @@ def _alternate(cases: dict[str, Callable[[], float]], rounds: int, baseline: str
     return out
 
 
-def median_of(fn: Callable[[], float], rounds: int) -> Stats:
-    """Statistics of ``rounds`` calls of a self-timing ``fn``."""
-    return Stats.of([fn() for _ in range(rounds)])
-
-
-def wall(fn: Callable[[], Any]) -> tuple[float, Any]:
-    """Wall time of one call [s] and its result."""
-    t0 = time.perf_counter()
-    result = fn()
-    return time.perf_counter() - t0, result
-
-
 def environment() -> dict[str, Any]:
     """Versions and machine facts stored with the results."""
     import pinocchio as pin
@@ -271,6 +257,18 @@ def us(seconds: float) -> str:
     return _sig(seconds * 1e6, 3)
 
 
+def us_text(stats: Stats) -> str:
+    """Median [q1, q3] of seconds, in microseconds."""
+    return f"{us(stats.median)} [{us(stats.q1)}, {us(stats.q3)}]"
+
+
+def paper_config(duration: float, **overrides: Any) -> Any:
+    """The paper scenario for ``duration`` seconds, with further dotted-name overrides."""
+    from hopperpin.scenarios import get_scenario
+
+    return get_scenario("paper").with_overrides({"sim.duration": duration, **overrides})
+
+
 def median_ratio_text(stats: Stats) -> str:
     """``1.23x [1.20, 1.26]``."""
     return f"{stats.median:.2f}x [{stats.q1:.2f}, {stats.q3:.2f}]"
@@ -279,8 +277,3 @@ def median_ratio_text(stats: Stats) -> str:
 def print_flush(text: str) -> None:
     """Print and flush, so that progress shows while the suite runs."""
     print(text, flush=True)
-
-
-def geometric_mean(values: Sequence[float]) -> float:
-    """Geometric mean of positive values."""
-    return float(math.exp(statistics.fmean(math.log(v) for v in values)))

@@ -4,7 +4,10 @@ The model is :func:`hopperpin.mjcf.to_mjcf`'s (the supported MJCF export; its
 module docstring derives the mapping of the paper's ground onto MuJoCo's soft
 contact and says what agreement to expect). :class:`MujocoPeer` steps it from
 Python with a hopperpin-style controller; :class:`JointPD` is a controller
-both simulators can run.
+both simulators can run. For MuJoCo's whole loop in C, :func:`servo_model` turns
+the motors into position servos (the PD of eq. (21) inside MuJoCo), and
+:func:`gait_states` records the states of the peer hopping under the paper's
+controller, to start such loops from.
 """
 
 from __future__ import annotations
@@ -188,6 +191,47 @@ class JointPD:
         tau[1] = kp * (r[1] - q[4]) - kd * v[4]
         tau[2] = kp * (r[2] - q[5]) - kd * v[5]
         return tau
+
+
+def servo_model(peer: MujocoPeer, kp: float, kd: float) -> Any:
+    """A copy of the peer's model whose motors are position servos, ``ctrl`` the joint targets.
+
+    Each actuator's force is ``kp ctrl - kp theta - kd thetadot`` (MuJoCo's affine bias:
+    ``gainprm[0] = kp``, ``biasprm[:3] = (0, -kp, -kd)``, unit gear), the PD of eq. (21)
+    holding ``ctrl``, so that ``mujoco.mj_step(model, data, nstep)`` runs the whole
+    closed loop in C.
+    """
+    mj = peer.mujoco
+    model = mj.MjModel.from_xml_string(peer.xml)
+    model.actuator_gainprm[:, 0] = kp
+    model.actuator_biastype[:] = mj.mjtBias.mjBIAS_AFFINE
+    model.actuator_biasprm[:, :3] = (0.0, -kp, -kd)
+    return model
+
+
+def gait_states(
+    peer: MujocoPeer, controller: Any, q0: np.ndarray, *, duration: float, every: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """The peer's full physics states every ``every`` steps of a run under ``controller``.
+
+    Returns:
+        The states (``mjSTATE_FULLPHYSICS``, one row per sample) and, per sample,
+        whether any contact was active.
+    """
+    mj = peer.mujoco
+    spec = mj.mjtState.mjSTATE_FULLPHYSICS
+    size = mj.mj_stateSize(peer.model, spec)
+    states: list[np.ndarray] = []
+    touching: list[bool] = []
+
+    def grab(p: MujocoPeer) -> None:
+        state = np.empty(size)
+        mj.mj_getState(p.model, p.data, state, spec)
+        states.append(state)
+        touching.append(p.data.ncon > 0)
+
+    peer.run(controller, q0, duration=duration, log_every=every, on_sample=grab)
+    return np.array(states), np.array(touching)
 
 
 def static_penetration_per_point(hopper: HopperModel, ground: GroundParams) -> float:
