@@ -4,22 +4,25 @@
    [cfg.build_controller(hopper) for ...], cfg.ground, sim=cfg.sim,
    dynamics="parallel")`` on the paper scenario, one thread per core), alternated
    with ``mujoco.rollout`` of 256 trajectories of the same hopper (the peer model of
-   :mod:`benchmarks.mujoco_peer`) on 2 threads, and on 1 for context, per hopper-step
-   (per trajectory-step). The rollout takes open-loop controls: the torques that hold
-   the joints against gravity at the initial state, as the peer's controls. Both sides
-   start from the paper's initial state (sole about 0.3 m above the ground):
+   :mod:`benchmarks.mujoco_peer`) on 2 threads, per hopper-step (per
+   trajectory-step). The rollout takes open-loop controls: the peer's own, the torques
+   of every step of the MuJoCo peer hopping the paper's gait from the paper's initial
+   state under hopperpin's Python hopping controller, recorded once. Replayed from the
+   same state they reproduce the peer's trajectory (checked: its final configuration,
+   printed), so both sides hop the paper's gait from the same drop. In the full suite
+   the rollout also runs on 1 thread, and, as timed before, with constant torques
+   holding the initial pose against gravity (in flight they spin the free joints, and
+   the hopper lands late and tumbles).
 
-   * the first 0.4 s, drop, touchdown and stance, where both sides do the same thing
-     (the rollout's hopper lands too; its controls hold no gait, so after the landing it
-     falls over). hopperpin's side is timed as a user runs it, ``run(q0s)`` (the log
-     every 10 steps, the hop records and the 256 results with their derived
-     channels), and as ``run(q0s, derived=False)``;
-   * a longer run (2 s, 0.8 s in the quick suite), logging nearly off
+   * The first 0.4 s, drop, touchdown and stance; hopperpin's side timed as a user
+     runs it, ``run(q0s)`` (the log every 10 steps, the hop records and the 256 results
+     with their derived channels), and as ``run(q0s, derived=False)``.
+   * A longer run (2 s, 0.8 s in the quick suite), hopperpin logging nearly off
      (``log_every`` huge, as in a sweep), against the rollout over as many steps, in
      pieces of 4000 steps that each continue from the last state (the rollout's state
-     output for 256 x 4000 steps is 106 MB).
+     output for 256 x 4000 steps is 106 MB, written into one preallocated array).
 
-   Target: at most 1.0x the rollout on 2 threads.
+   Target: ``run(q0s)`` over the first 0.4 s at most 1.0x the rollout on 2 threads.
 
 2. **How the cost grows**: per hopper-step against N (1 to 4096 hoppers) and threads
    (1, 2), with :class:`hopperpin.engine.CompiledBatch` and logging nearly off. The
@@ -61,49 +64,95 @@ PIECE = 4000
 SIZES = (1, 4, 16, 64, 256, 1024, 4096)
 THREADS = (1, 2)
 #: The side every ratio of part 1 is taken against.
-BASELINE = "mujoco.rollout, 2 threads"
+BASELINE = "mujoco.rollout, the peer's gait, 2 threads"
 #: Logging nearly off: sample 0 and the final state only.
 NO_LOG = 10**9
 
 
-class Rollout:
-    """Self-timing ``mujoco.rollout`` of n identical trajectories from the paper's state."""
+def peer_gait(hopper: HopperModel, duration: float) -> dict[str, Any]:
+    """The MuJoCo peer hopping the paper's gait under hopperpin's Python controller: its
+    initial state, the torques of every step, its contact share and its final state."""
+    mujoco = import_mujoco()
+    cfg = paper_config(duration)
+    peer = MujocoPeer(hopper, cfg.ground, DT)
+    spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
+    q0 = np.array(cfg.initial.q)
+    peer.reset(q0)
+    initial = np.empty(mujoco.mj_stateSize(peer.model, spec))
+    mujoco.mj_getState(peer.model, peer.data, initial, spec)
+    controls: list[np.ndarray] = []
+    touching: list[bool] = []
 
-    def __init__(self, hopper: HopperModel, n: int, steps: int, nthread: int) -> None:
+    def grab(p: MujocoPeer) -> None:
+        controls.append(p.data.ctrl.copy())
+        touching.append(p.data.ncon > 0)
+
+    peer.run(cfg.build_controller(hopper), q0, duration=duration, log_every=1, on_sample=grab)
+    return {
+        "initial": initial,
+        "controls": np.array(controls),
+        "contact_share": float(np.mean(touching)),
+        "final_qpos": peer.data.qpos.copy(),
+        "x_travelled": float(peer.data.qpos[0] - q0[0]),
+    }
+
+
+class Rollout:
+    """Self-timing ``mujoco.rollout`` of n identical open-loop trajectories.
+
+    Args:
+        hopper: The robot (the peer model is built from it).
+        n: Trajectories.
+        initial: The initial full physics state.
+        controls: The torques of every step, shape (steps, 3), or one row for all.
+        steps: Steps per trajectory.
+        nthread: Rollout threads.
+    """
+
+    def __init__(
+        self,
+        hopper: HopperModel,
+        n: int,
+        initial: np.ndarray,
+        controls: np.ndarray,
+        steps: int,
+        nthread: int,
+    ) -> None:
         mujoco = import_mujoco()
         from mujoco import rollout
 
-        cfg = paper_config(FIRST)
-        peer = MujocoPeer(hopper, cfg.ground, DT)
-        self.model = peer.model
-        spec = mujoco.mjtState.mjSTATE_FULLPHYSICS
-        peer.reset(np.array(cfg.initial.q))
-        state = np.empty(mujoco.mj_stateSize(self.model, spec))
-        mujoco.mj_getState(self.model, peer.data, state, spec)
-        self.initial = np.tile(state, (n, 1))
+        self.model = MujocoPeer(hopper, paper_config(FIRST).ground, DT).model
+        self.initial = np.tile(initial, (n, 1))
         piece = min(PIECE, steps)
         if steps % piece:
             raise ValueError(f"{steps} steps are not whole pieces of {piece}")
-        self.pieces = steps // piece
-        # Open loop: the torques holding the joints against gravity at the start.
-        self.control = np.tile(peer.data.qfrc_bias[3:], (n, piece, 1))
-        self.out = np.empty((n, piece, state.size))
+        controls = np.broadcast_to(controls, (steps, 3))
+        # Each piece's controls tiled to every trajectory beforehand (none in the timing).
+        self.controls = [
+            np.ascontiguousarray(np.broadcast_to(controls[k : k + piece], (n, piece, 3)))
+            for k in range(0, steps, piece)
+        ]
+        self.out = np.empty((n, piece, initial.size))
         self.datas = [mujoco.MjData(self.model) for _ in range(nthread)]
         self.roller = rollout.Rollout(nthread=nthread)
-        self.roller.rollout(self.model, self.datas, self.initial[:2], self.control[:2, :10])
+        self.roller.rollout(self.model, self.datas, self.initial[:2], self.controls[0][:2, :10])
         self.hopper_steps = n * steps
 
     def __call__(self) -> float:
         """Seconds per trajectory-step."""
         start = self.initial
         t0 = time.perf_counter()
-        for _ in range(self.pieces):
-            self.roller.rollout(self.model, self.datas, start, self.control, state=self.out)
+        for control in self.controls:
+            self.roller.rollout(self.model, self.datas, start, control, state=self.out)
             start = self.out[:, -1].copy()
         wall = time.perf_counter() - t0
         if not np.all(np.isfinite(self.out)):
             raise RuntimeError("mujoco.rollout went non-finite")
         return wall / self.hopper_steps
+
+    def final_qpos(self) -> np.ndarray:
+        """The first trajectory's last configuration (after a call)."""
+        return self.out[0, -1, 1:7].copy()  # full physics state: time, qpos, qvel
 
     def close(self) -> None:
         """Stop its threads."""
@@ -148,13 +197,23 @@ def _against(
     if name == "first":
         cases["BatchSimulator.run"] = side.timer(True)
     cases["BatchSimulator.run, derived=False"] = side.timer(False)
+    gait = peer_gait(hopper, duration)
     context = name == "first" and not settings.quick
-    rollouts = {t: Rollout(hopper, N_HOPPERS, steps, t) for t in ((2, 1) if context else (2,))}
-    cases[BASELINE] = rollouts[2]
+    rollouts = {BASELINE: Rollout(hopper, N_HOPPERS, gait["initial"], gait["controls"], steps, 2)}
     if context:
-        cases["mujoco.rollout, 1 thread"] = rollouts[1]
+        rollouts["mujoco.rollout, the peer's gait, 1 thread"] = Rollout(
+            hopper, N_HOPPERS, gait["initial"], gait["controls"], steps, 1
+        )
+        # The rollout as timed before: constant torques holding the joints against gravity
+        # at the start; in flight they spin the free joints, and the hopper lands late.
+        holding = _holding_torques(hopper)
+        rollouts["mujoco.rollout, holding torques, 2 threads"] = Rollout(
+            hopper, N_HOPPERS, gait["initial"], holding, steps, 2
+        )
+    cases.update(rollouts)
     try:
         comp = compare_callables(cases, rounds, baseline=BASELINE)
+        replay_error = float(np.abs(rollouts[BASELINE].final_qpos() - gait["final_qpos"]).max())
     finally:
         for r in rollouts.values():
             r.close()
@@ -166,6 +225,9 @@ def _against(
         "log_every": side.batch.params.log_every,
         "statuses": sorted(side.statuses),
         "hops": sorted(side.hops),
+        "peer_contact_share": gait["contact_share"],
+        "peer_x_travelled_m": gait["x_travelled"],
+        "replay_final_qpos_difference": replay_error,
         "s_per_hopper_step": {k: comp.stats(k) for k in cases},
         "ratio_to_rollout_2": {k: comp.ratio(k) for k in cases},
     }
@@ -179,10 +241,23 @@ def _against(
             f"{N_HOPPERS} hoppers, paper controller, {duration:g} s at dt = {DT:g} s "
             f"({', '.join(map(str, entry['hops']))} complete hops each; hopperpin on "
             f"{entry['threads']} threads, log every {entry['log_every']} steps; {rounds} "
-            f"alternated rounds; statuses {', '.join(entry['statuses'])})"
+            f"alternated rounds; statuses {', '.join(entry['statuses'])}); the rollout replays "
+            f"the MuJoCo peer's gait (contact in {gait['contact_share']:.0%} of its steps, "
+            f"{gait['x_travelled']:.2f} m travelled; its final configuration reproduced to "
+            f"{replay_error:.1e})"
         ),
     )
     return entry, table
+
+
+def _holding_torques(hopper: HopperModel) -> np.ndarray:
+    """The joint torques that hold the paper's initial pose against gravity (its bias forces)."""
+    mujoco = import_mujoco()
+    cfg = paper_config(FIRST)
+    peer = MujocoPeer(hopper, cfg.ground, DT)
+    peer.reset(np.array(cfg.initial.q))
+    mujoco.mj_forward(peer.model, peer.data)
+    return peer.data.qfrc_bias[3:].copy()
 
 
 def against_rollout(settings: Settings, hopper: HopperModel) -> dict[str, Any]:
