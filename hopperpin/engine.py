@@ -140,6 +140,25 @@ def is_native(controller: Controller) -> bool:
     return type(controller) in (HoppingController, JointHold, ZeroTorque, HeldTorque)
 
 
+#: Runs of at most this many hopper-steps run in the calling thread (about 50 ms).
+SHORT_RUN = 20_000
+
+#: How a hopper that goes on stands (:meth:`CompiledBatch.advance`).
+_RUNNING = Stop("running", Cause.NONE, 0, 0.0, (0.0,) * 6)
+
+
+def _threads(n: int, num_threads: int | None) -> int:
+    """The threads to run n hoppers on, checked."""
+    threads = default_num_threads(n) if num_threads is None else num_threads
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise ParameterError(
+            f"num_threads must be a positive integer, got {threads!r}",
+            field="num_threads",
+            value=threads,
+        )
+    return threads
+
+
 def default_num_threads(n: int) -> int:
     """Threads for n hoppers: one per hopper, at most the machine's cores."""
     return max(1, min(os.cpu_count() or 1, n))
@@ -231,16 +250,25 @@ class CompiledBatch:
             recorded, its events.
         """
         n = len(self)
-        threads = default_num_threads(n) if num_threads is None else num_threads
-        if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
-            raise ParameterError(
-                f"num_threads must be a positive integer, got {threads!r}",
-                field="num_threads",
-                value=threads,
-            )
+        threads = _threads(n, num_threads)
         steps = self.sim.n_steps if steps is None else int(steps)
+        self._run(log, threads, steps, finish, progress)
+        return [self.outcome(i) for i in range(n)]
+
+    def _run(
+        self,
+        log: dict[str, np.ndarray] | None,
+        threads: int,
+        steps: int,
+        finish: bool,
+        progress: Callable[[float], None] | None,
+    ) -> None:
         capacity = 0 if log is None else log["t"].shape[1]
-        total = max(1, n * steps)
+        total = max(1, len(self) * steps)
+        if progress is None and total <= SHORT_RUN:
+            # Short enough to run in this thread: no thread to start (Ctrl-C waits for it).
+            self._batch.run_here(log, capacity, threads, steps, finish)
+            return
         handle = self._batch.start(log, capacity, threads, steps, finish)
         try:
             while not handle.wait(0.05):
@@ -251,15 +279,16 @@ class CompiledBatch:
             handle.wait(-1.0)
         if progress is not None:
             progress(1.0)
-        return [self.outcome(i) for i in range(n)]
 
     def advance(self, steps: int, num_threads: int | None = None) -> list[Stop]:
         """Step every hopper still running ``steps`` more steps (or until it stops), with
         the checks of a run but no samples; how each stands (``running`` if it goes on)."""
-        return [
-            stop
-            for stop, _, _ in self.run(None, num_threads=num_threads, steps=steps, finish=False)
-        ]
+        n = len(self)
+        threads = _threads(n, num_threads)
+        self._run(None, threads, int(steps), False, None)
+        status = np.empty(n, dtype=np.intc)
+        self._batch.read_status(status)
+        return [_RUNNING if s < 0 else self.outcome(i)[0] for i, s in enumerate(status.tolist())]
 
     def outcome(self, index: int) -> tuple[Stop, int, list[tuple[float, int, int]]]:
         """How hopper ``index`` stands, the samples it recorded, its events."""

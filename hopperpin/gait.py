@@ -146,6 +146,7 @@ IGNORED_MEMORY: dict[str, str] = {
     "stance_impulse": "reset at touchdown",
     "impulse_target": "set afresh at touchdown",
     "last_time": "the time of the controller's last call, set by its call at the apex",
+    "foothold_z": "set at touchdown before it is next read (0 unless heights_from_foothold)",
 }
 
 #: Default difference step, in units of each coordinate's scale. At the paper's gait the
@@ -377,6 +378,20 @@ def _check_hopping(cfg: Any) -> None:
             "the hopping controller (controller_kind = 'hopping')",
             field="controller_kind",
             value=cfg.controller_kind,
+        )
+    kind = cfg.ground.profile.kind
+    if kind != "flat":
+        raise ParameterError(
+            f"ground.profile.kind = {kind!r}: the return map takes the gait to be the same "
+            "wherever it is (x is left out of the state), which needs flat ground",
+            field="ground.profile.kind",
+            value=kind,
+        )
+    if cfg.pushes:
+        raise ParameterError(
+            "pushes: a periodic gait has no pushes; the return map is of the unpushed gait",
+            field="pushes",
+            value=cfg.pushes,
         )
 
 

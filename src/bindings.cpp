@@ -14,6 +14,7 @@
 #include <set>
 #include <thread>
 
+#include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/config.hpp>
 
 #include "engine.hpp"
@@ -357,6 +358,34 @@ class Batch {
     return handle;
   }
 
+  // The same run in the calling thread (the GIL released), for short runs: no thread
+  // to start, and nothing to interrupt.
+  void run_here(nb::object log, long capacity, int threads, long steps, bool finish) {
+    std::vector<LogView> logs;
+    if (!log.is_none()) logs = views(nb::cast<nb::dict>(log), capacity);
+    const std::atomic<bool> interrupt{false};
+    std::atomic<long> steps_done{0};
+    nb::gil_scoped_release release;
+    run_batch(hoppers_, logs, steps, finish, threads, interrupt, steps_done);
+  }
+
+  // Every hopper's status (-1 running, else its StopStatus) into `status`, shape (n,);
+  // the first hopper's pending Python exception, if any, is raised.
+  void read_status(nb::ndarray<int, nb::shape<-1>, nb::c_contig, nb::device::cpu> status) {
+    const std::size_t n = hoppers_.size();
+    if (status.shape(0) != n) throw nb::value_error("status has the wrong size");
+    int* out = status.data();
+    for (std::size_t i = 0; i < n; ++i) {
+      Hopper& h = hoppers_[i];
+      if (h.error) {
+        std::exception_ptr e = h.error;
+        h.error = nullptr;
+        std::rethrow_exception(e);
+      }
+      out[i] = h.stop.status;
+    }
+  }
+
   std::vector<LogView> views(const nb::dict& arrays, long capacity) {
     const std::size_t n = hoppers_.size();
     std::vector<LogView> logs(n);
@@ -563,9 +592,39 @@ class Batch {
 
 }  // namespace
 
+// Seconds taken by n calls of Pinocchio's aba on the engine's model, as the engine calls
+// it (the benchmarks' reference for the cost of a step; the GIL released).
+double time_aba(const nb::dict& robot, const Doubles& q, const Doubles& v, const Doubles& tau,
+                long n) {
+  const Robot r = robot_from(robot);
+  const auto nv = static_cast<std::size_t>(r.model.nv);
+  if (q.shape(0) != static_cast<std::size_t>(r.model.nq) || v.shape(0) != nv ||
+      tau.shape(0) != nv) {
+    throw nb::value_error("time_aba: q, v and tau must match the model's nq and nv");
+  }
+  if (n < 1) throw nb::value_error("time_aba: n must be at least 1");
+  pinocchio::Data data(r.model);
+  using ConstRef = Eigen::Ref<const Eigen::VectorXd>;
+  const Eigen::Map<const Eigen::VectorXd> qm(q.data(), r.model.nq), vm(v.data(), r.model.nv),
+      tm(tau.data(), r.model.nv);
+  double sink = 0.0;
+  nb::gil_scoped_release release;
+  const auto t0 = std::chrono::steady_clock::now();
+  for (long i = 0; i < n; ++i) {
+    sink += pinocchio::aba(r.model, data, ConstRef(qm), ConstRef(vm), ConstRef(tm),
+                           pinocchio::Convention::WORLD)[0];
+  }
+  const auto t1 = std::chrono::steady_clock::now();
+  volatile double keep = sink;  // the calls' results are used
+  (void)keep;
+  return std::chrono::duration<double>(t1 - t0).count();
+}
+
 NB_MODULE(_engine, m) {
   m.doc() = "hopperpin's compiled engine (use it through hopperpin.engine).";
   m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
+  m.def("time_aba", &time_aba, nb::arg("robot"), nb::arg("q"), nb::arg("v"), nb::arg("tau"),
+        nb::arg("n"));
   nb::class_<RunHandle>(m, "RunHandle")
       .def("wait", &RunHandle::wait, nb::arg("timeout"))
       .def("interrupt", &RunHandle::interrupt)
@@ -583,6 +642,9 @@ NB_MODULE(_engine, m) {
       .def("start", &Batch::start, nb::arg("log").none(), nb::arg("capacity"), nb::arg("threads"),
            nb::arg("steps"), nb::arg("finish"), nb::keep_alive<0, 1>(),
            nb::rv_policy::take_ownership)
+      .def("run_here", &Batch::run_here, nb::arg("log").none(), nb::arg("capacity"),
+           nb::arg("threads"), nb::arg("steps"), nb::arg("finish"))
+      .def("read_status", &Batch::read_status)
       .def("hops", &Batch::hops)
       .def("apexes", &Batch::apexes)
       .def("set_state", &Batch::set_state)

@@ -283,6 +283,10 @@ def test_bad_arguments_name_the_field(paper, hopper, apex_map, apexes):
     assert info.value.field == "step"
     with pytest.raises(ParameterError, match="max_hop_time"):
         ApexMap(paper, hopper, apexes[-1], max_hop_time=0.0)
+    for name, field in (("slope", "ground.profile.kind"), ("push", "pushes")):
+        with pytest.raises(ParameterError) as info:
+            return_map(get_scenario(name), hopper)
+        assert info.value.field == field
 
 
 # ----------------------------------------------------------------------------- command line
