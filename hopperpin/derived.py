@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import numpy as np
 
+from .control.base import Phase
 from .control.kinematics import Chain, hip_acceleration
 from .model import HopperModel
 from .params import GroundParams
@@ -53,6 +54,6 @@ def add_derived_channels(
         + ground.normal_stiffness * (g[:, :, 1] ** 2).sum(axis=1)
     )
     arrays["zmp_cop"] = center_of_pressure(points, arrays["contact_force"])
-    stance = arrays["phase"] != 0
+    stance = arrays["phase"] != Phase.FLIGHT
     arrays["zmp_point_mass"] = point_mass_zmp(hip, hip_a, hopper.gravity, mask=stance)
     arrays["contact_points"] = points

@@ -14,12 +14,41 @@ from __future__ import annotations
 import numpy as np
 import pinocchio as pin
 
-from .model import HopperModel
+from .exceptions import ParameterError
+from .model import COORDINATE_NAMES, HopperModel
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 # Rows and elements (x, z) by a basic slice: an index list would copy through
 # numpy's fancy indexing, which costs more than the Pinocchio call it follows.
 _XZ = slice(0, 3, 2)
+
+#: The shape each vector argument must have, by its name.
+_SHAPES = {"q": (6,), "v": (6,), "Q": (6,), "forces": (2, 2), "joint_acceleration": (3,)}
+_MEANING = {
+    "q": f"({', '.join(COORDINATE_NAMES)}) [m, rad]",
+    "v": "the rates of q [m/s, rad/s]",
+    "Q": "generalized forces [N, N m]",
+    "forces": "(heel, toe) x (f_x, f_z) [N]",
+    "joint_acceleration": "(theta1, theta2, theta3) accelerations [rad/s^2]",
+}
+
+
+def _explained(exc: Exception, **vectors: object) -> Exception:
+    """A ParameterError naming the first of ``vectors`` that is not a finite array of its
+    shape (Pinocchio's own message names neither), else ``exc`` itself."""
+    for name, value in vectors.items():
+        shape = _SHAPES[name]
+        try:
+            arr = np.asarray(value, dtype=float)
+        except (TypeError, ValueError):
+            reason = f"must be an array of numbers, {_MEANING[name]}"
+        else:
+            if arr.shape == shape:
+                continue
+            reason = f"must have shape {shape}, {_MEANING[name]}; got shape {arr.shape}"
+        return ParameterError(f"{name} = {value!r}: {reason}", field=name, value=value)
+    return exc
+
 
 # In pin 4.x, crba, nonLinearEffects, computeGeneralizedGravity and aba return new
 # arrays that own their data (crba's already symmetrised), so no copy is needed;
@@ -28,81 +57,113 @@ _XZ = slice(0, 3, 2)
 
 def mass_matrix(hopper: HopperModel, data: pin.Data, q: np.ndarray) -> np.ndarray:
     """Joint-space inertia matrix M(q) of eq. (19), by CRBA. Shape (6, 6) [kg, kg m, kg m^2]."""
-    return pin.crba(hopper.model, data, q)
+    try:
+        return pin.crba(hopper.model, data, q)
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q) from None
 
 
 def nonlinear_effects(
     hopper: HopperModel, data: pin.Data, q: np.ndarray, v: np.ndarray
 ) -> np.ndarray:
     """h = C(q, v) + G(q) of eq. (19), by RNEA with zero acceleration. Shape (6,)."""
-    return pin.nonLinearEffects(hopper.model, data, q, v)
+    try:
+        return pin.nonLinearEffects(hopper.model, data, q, v)
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q, v=v) from None
 
 
 def gravity_vector(hopper: HopperModel, data: pin.Data, q: np.ndarray) -> np.ndarray:
     """Gravity term G(q) of eq. (19). Shape (6,) [N, N m]."""
-    return pin.computeGeneralizedGravity(hopper.model, data, q)
+    try:
+        return pin.computeGeneralizedGravity(hopper.model, data, q)
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q) from None
 
 
 def coriolis_vector(
     hopper: HopperModel, data: pin.Data, q: np.ndarray, v: np.ndarray
 ) -> np.ndarray:
     """Coriolis and centrifugal term C(q, v) of eq. (19). Shape (6,) [N, N m]."""
-    model = hopper.model
-    return pin.nonLinearEffects(model, data, q, v) - pin.computeGeneralizedGravity(model, data, q)
+    try:
+        model = hopper.model
+        return pin.nonLinearEffects(model, data, q, v) - pin.computeGeneralizedGravity(
+            model, data, q
+        )
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q, v=v) from None
 
 
 def forward_dynamics(
     hopper: HopperModel, data: pin.Data, q: np.ndarray, v: np.ndarray, Q: np.ndarray
 ) -> np.ndarray:
     """Accelerations of eq. (20): M^-1 (Q - C - G), by the ABA. Shape (6,)."""
-    return pin.aba(hopper.model, data, q, v, Q)
+    try:
+        return pin.aba(hopper.model, data, q, v, Q)
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q, v=v, Q=Q) from None
 
 
 def frame_positions(
     hopper: HopperModel, data: pin.Data, q: np.ndarray, frames: tuple[int, ...]
 ) -> np.ndarray:
     """World (x, z) positions of the given frames. Shape (len(frames), 2) [m]."""
-    model = hopper.model
-    pin.forwardKinematics(model, data, q)
-    update = pin.updateFramePlacement
-    return np.array([update(model, data, f).translation[_XZ] for f in frames])
+    try:
+        model = hopper.model
+        pin.forwardKinematics(model, data, q)
+        update = pin.updateFramePlacement
+        return np.array([update(model, data, f).translation[_XZ] for f in frames])
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q) from None
 
 
 def contact_point_positions(hopper: HopperModel, data: pin.Data, q: np.ndarray) -> np.ndarray:
     """World (x, z) positions of H1 (heel) and H2 (toe). Shape (2, 2) [m]."""
-    model = hopper.model
-    pin.forwardKinematics(model, data, q)
-    heel = pin.updateFramePlacement(model, data, hopper.heel_frame).translation
-    toe = pin.updateFramePlacement(model, data, hopper.toe_frame).translation
-    return np.array((heel[_XZ], toe[_XZ]))
+    try:
+        model = hopper.model
+        pin.forwardKinematics(model, data, q)
+        heel = pin.updateFramePlacement(model, data, hopper.heel_frame).translation
+        toe = pin.updateFramePlacement(model, data, hopper.toe_frame).translation
+        return np.array((heel[_XZ], toe[_XZ]))
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q) from None
 
 
 def contact_point_velocities(
     hopper: HopperModel, data: pin.Data, q: np.ndarray, v: np.ndarray
 ) -> np.ndarray:
     """World (x, z) velocities of H1 and H2. Shape (2, 2) [m/s]."""
-    model = hopper.model
-    pin.forwardKinematics(model, data, q, v)
-    heel = pin.getFrameVelocity(model, data, hopper.heel_frame, _LWA).linear
-    toe = pin.getFrameVelocity(model, data, hopper.toe_frame, _LWA).linear
-    return np.array((heel[_XZ], toe[_XZ]))
+    try:
+        model = hopper.model
+        pin.forwardKinematics(model, data, q, v)
+        heel = pin.getFrameVelocity(model, data, hopper.heel_frame, _LWA).linear
+        toe = pin.getFrameVelocity(model, data, hopper.toe_frame, _LWA).linear
+        return np.array((heel[_XZ], toe[_XZ]))
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q, v=v) from None
 
 
 def frame_jacobian(hopper: HopperModel, data: pin.Data, q: np.ndarray, frame: int) -> np.ndarray:
     """Planar translational Jacobian of a frame: d(x, z)/dq. Shape (2, 6)."""
-    J = pin.computeFrameJacobian(hopper.model, data, q, frame, _LWA)
-    return J[_XZ]
+    try:
+        J = pin.computeFrameJacobian(hopper.model, data, q, frame, _LWA)
+        return J[_XZ]
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q) from None
 
 
 def contact_jacobians(hopper: HopperModel, data: pin.Data, q: np.ndarray) -> np.ndarray:
     """Translational Jacobians of H1 and H2 in the world. Shape (2, 2, 6)."""
-    model = hopper.model
-    pin.computeJointJacobians(model, data, q)
-    pin.updateFramePlacement(model, data, hopper.heel_frame)
-    pin.updateFramePlacement(model, data, hopper.toe_frame)
-    heel = pin.getFrameJacobian(model, data, hopper.heel_frame, _LWA)
-    toe = pin.getFrameJacobian(model, data, hopper.toe_frame, _LWA)
-    return np.array((heel[_XZ], toe[_XZ]))
+    try:
+        model = hopper.model
+        pin.computeJointJacobians(model, data, q)
+        pin.updateFramePlacement(model, data, hopper.heel_frame)
+        pin.updateFramePlacement(model, data, hopper.toe_frame)
+        heel = pin.getFrameJacobian(model, data, hopper.heel_frame, _LWA)
+        toe = pin.getFrameJacobian(model, data, hopper.toe_frame, _LWA)
+        return np.array((heel[_XZ], toe[_XZ]))
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q) from None
 
 
 def generalized_contact_force(
@@ -119,17 +180,23 @@ def generalized_contact_force(
     Returns:
         Shape (6,) [N, N m].
     """
-    J = contact_jacobians(hopper, data, q)  # (2, 2, 6)
-    return J.reshape(4, 6).T @ np.ravel(forces)
+    try:
+        J = contact_jacobians(hopper, data, q)  # (2, 2, 6)
+        return J.reshape(4, 6).T @ np.ravel(forces)
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q, forces=forces) from None
 
 
 def leg_vector(hopper: HopperModel, data: pin.Data, q: np.ndarray) -> np.ndarray:
     """World vector from the ankle to the hip, ``b_p2 + b_p3`` of eq. (25). Shape (2,) [m]."""
-    model = hopper.model
-    pin.forwardKinematics(model, data, q)
-    ankle = pin.updateFramePlacement(model, data, hopper.ankle_frame).translation
-    hip = pin.updateFramePlacement(model, data, hopper.hip_frame).translation
-    return (hip - ankle)[_XZ]
+    try:
+        model = hopper.model
+        pin.forwardKinematics(model, data, q)
+        ankle = pin.updateFramePlacement(model, data, hopper.ankle_frame).translation
+        hip = pin.updateFramePlacement(model, data, hopper.hip_frame).translation
+        return (hip - ankle)[_XZ]
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q) from None
 
 
 def leg_jacobian(hopper: HopperModel, data: pin.Data, q: np.ndarray) -> np.ndarray:
@@ -145,43 +212,64 @@ def leg_jacobian(hopper: HopperModel, data: pin.Data, q: np.ndarray) -> np.ndarr
     """
     # The ankle frame does not move with theta1 or theta2, so these columns of
     # the hip's Jacobian are those of the ankle-to-hip vector.
-    J_hip = pin.computeFrameJacobian(hopper.model, data, q, hopper.hip_frame, _LWA)
-    return J_hip[_XZ, 3:5]
+    try:
+        J_hip = pin.computeFrameJacobian(hopper.model, data, q, hopper.hip_frame, _LWA)
+        return J_hip[_XZ, 3:5]
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q) from None
 
 
 def com_position(hopper: HopperModel, data: pin.Data, q: np.ndarray) -> np.ndarray:
     """World (x, z) of the centre of mass. Shape (2,) [m]."""
-    return pin.centerOfMass(hopper.model, data, q)[_XZ]
+    try:
+        return pin.centerOfMass(hopper.model, data, q)[_XZ]
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q) from None
 
 
 def com_velocity(hopper: HopperModel, data: pin.Data, q: np.ndarray, v: np.ndarray) -> np.ndarray:
     """World (x, z) velocity of the centre of mass. Shape (2,) [m/s]."""
-    pin.centerOfMass(hopper.model, data, q, v)
-    return data.vcom[0][_XZ].copy()
+    try:
+        pin.centerOfMass(hopper.model, data, q, v)
+        return data.vcom[0][_XZ].copy()
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q, v=v) from None
 
 
 def kinetic_energy(hopper: HopperModel, data: pin.Data, q: np.ndarray, v: np.ndarray) -> float:
     """Kinetic energy T of eq. (14) [J]."""
-    return float(pin.computeKineticEnergy(hopper.model, data, q, v))
+    try:
+        return float(pin.computeKineticEnergy(hopper.model, data, q, v))
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q, v=v) from None
 
 
 def potential_energy(hopper: HopperModel, data: pin.Data, q: np.ndarray) -> float:
     """Gravitational potential energy V of eq. (15), zero at z = 0 [J]."""
-    return float(pin.computePotentialEnergy(hopper.model, data, q))
+    try:
+        return float(pin.computePotentialEnergy(hopper.model, data, q))
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q) from None
 
 
 def linear_momentum(
     hopper: HopperModel, data: pin.Data, q: np.ndarray, v: np.ndarray
 ) -> np.ndarray:
     """World (x, z) linear momentum of the whole robot. Shape (2,) [kg m/s]."""
-    pin.centerOfMass(hopper.model, data, q, v)
-    return data.mass[0] * data.vcom[0][_XZ]
+    try:
+        pin.centerOfMass(hopper.model, data, q, v)
+        return data.mass[0] * data.vcom[0][_XZ]
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q, v=v) from None
 
 
 def angular_momentum(hopper: HopperModel, data: pin.Data, q: np.ndarray, v: np.ndarray) -> float:
     """Angular momentum about the y axis through the centre of mass [kg m^2/s]."""
-    h_g = pin.computeCentroidalMomentum(hopper.model, data, q, v)
-    return float(h_g.angular[1])
+    try:
+        h_g = pin.computeCentroidalMomentum(hopper.model, data, q, v)
+        return float(h_g.angular[1])
+    except (TypeError, ValueError) as exc:
+        raise _explained(exc, q=q, v=v) from None
 
 
 def flight_joint_torques(
@@ -209,9 +297,12 @@ def flight_joint_torques(
     Returns:
         (tau1, tau2, tau3) [N m].
     """
-    M = pin.crba(hopper.model, data, q).tolist()
-    h = pin.nonLinearEffects(hopper.model, data, q, v).tolist()
-    return np.array(flight_torques_from_terms(M, h, [float(x) for x in joint_acceleration]))
+    try:
+        M = pin.crba(hopper.model, data, q).tolist()
+        h = pin.nonLinearEffects(hopper.model, data, q, v).tolist()
+        return np.array(flight_torques_from_terms(M, h, [float(x) for x in joint_acceleration]))
+    except (TypeError, ValueError, IndexError) as exc:
+        raise _explained(exc, q=q, v=v, joint_acceleration=joint_acceleration) from None
 
 
 def flight_torques_from_terms(

@@ -30,6 +30,7 @@ from typing import Any
 
 import numpy as np
 
+from .control.base import Phase
 from .control.kinematics import Chain, hip_acceleration
 from .model import HopperModel
 from .zmp import center_of_pressure_at, point_mass_zmp_at
@@ -158,7 +159,7 @@ class HopRecorder:
         self.load_fraction = load_fraction
         self.hops: list[tuple[Any, ...]] = []
         self._cycle: _Cycle | None = None
-        self._phase = -1
+        self._phase = -1  # no call yet
         # The previous step's t, hip zdot, hip xdot and phase.
         self._previous: tuple[float, float, float, int] | None = None
 
@@ -179,13 +180,14 @@ class HopRecorder:
         x, z = float(q[0]), float(q[1])
         hip_x, hip_z = x + s.leg[0], z + s.leg[1]
         hip_vx, hip_vz = s.hip_velocity
-        started = phase != 0 and self._phase == 0
+        flight = Phase.FLIGHT
+        started = phase != flight and self._phase == flight
         if started:
             self._close(t, hip_x)
             self._cycle = _Cycle(t, hip_x, float(q[2]))
         elif (
-            phase == 0
-            and self._phase > 0
+            phase == flight
+            and self._phase in (Phase.COMPRESSION, Phase.DECOMPRESSION)
             and self._cycle is not None
             and math.isnan(self._cycle.liftoff)
         ):
@@ -199,7 +201,7 @@ class HopRecorder:
             return None
         for j in range(3):
             c.peak[j] = max(c.peak[j], abs(float(tau[j])))
-        if phase == 0:
+        if phase == flight:
             if not math.isnan(c.liftoff):
                 c.apex_height = max(c.apex_height, hip_z)
                 if math.isnan(c.apex_time) and previous is not None:

@@ -17,6 +17,7 @@ from typing import Any
 
 import numpy as np
 
+from .control.base import Phase
 from .hops import HOP_DTYPE, HOP_FIELDS, LOAD_FRACTION, Hop
 from .results import SimResult
 from .zmp import point_mass_carries
@@ -194,7 +195,7 @@ def hops_from_samples(result: SimResult, load_fraction: float = LOAD_FRACTION) -
     heel, toe = rec.support
     g = rec.gravity
     t, phase = result.t, result.phase
-    stance = phase != 0
+    stance = phase != Phase.FLIGHT
     td = np.flatnonzero(stance[1:] & ~stance[:-1]) + 1
     lo = np.flatnonzero(~stance[1:] & stance[:-1]) + 1
     f = result.contact_force

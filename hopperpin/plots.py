@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from .control.base import Phase
 from .exceptions import MissingOptionalDependency
 from .files import atomic_write
 from .results import SimResult
@@ -57,7 +58,7 @@ def _figure(figsize: tuple[float, float] = _TIME_FIGSIZE, nrows: int = 1) -> tup
 def stance_intervals(result: SimResult) -> list[tuple[float, float]]:
     """Start and end times [s] of the stance intervals (controller phase != flight)."""
     t = np.asarray(result.t, dtype=float)
-    stance = np.asarray(result.phase) != 0
+    stance = np.asarray(result.phase) != Phase.FLIGHT
     if t.size == 0:
         return []
     edges = np.flatnonzero(np.diff(stance.astype(np.int8)))

@@ -21,6 +21,7 @@ from scipy.integrate import solve_ivp
 
 from hopperpin import HopperModel
 from hopperpin import dynamics as dyn
+from hopperpin.exceptions import ParameterError
 
 T = lr.PAPER_TABLE
 N_STATES = 50
@@ -441,3 +442,31 @@ def test_free_flight_energy_check_detects_a_wrong_model(hopper: HopperModel) -> 
     kin, energy = energies(hopper, fly(wrong, t))
     # Observed drift: 1e-4 relative, 1000x the tolerance; require at least 100x.
     assert np.abs(energy - energy[0]).max() > 1e2 * RTOL_FLIGHT * kin.max()
+
+
+@pytest.mark.parametrize(
+    ("call", "field"),
+    [
+        (lambda h, d: dyn.mass_matrix(h, d, np.zeros(5)), "q"),
+        (lambda h, d: dyn.nonlinear_effects(h, d, np.zeros(6), np.zeros(7)), "v"),
+        (lambda h, d: dyn.forward_dynamics(h, d, np.zeros(6), np.zeros(6), [1.0]), "Q"),
+        (lambda h, d: dyn.kinetic_energy(h, d, np.zeros(6), "fast"), "v"),
+        (lambda h, d: dyn.contact_point_positions(h, d, np.zeros(8)), "q"),
+        (
+            lambda h, d: dyn.generalized_contact_force(h, d, np.zeros(6), np.zeros(3)),
+            "forces",
+        ),
+        (
+            lambda h, d: dyn.flight_joint_torques(h, d, np.zeros(6), np.zeros(6), [0.0]),
+            "joint_acceleration",
+        ),
+    ],
+)
+def test_wrong_vectors_are_named_not_left_to_pinocchio(hopper, data, call, field) -> None:
+    """A vector of the wrong length or kind is refused naming the argument and the shape it
+    must have, instead of Pinocchio's C++ message."""
+    with pytest.raises(ParameterError) as info:
+        call(hopper, data)
+    assert info.value.field == field
+    assert str(info.value).startswith(f"{field} = ")
+    assert "must" in str(info.value)
