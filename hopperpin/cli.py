@@ -183,7 +183,7 @@ def _attach_negative_values(parser: _Parser, argv: list[str]) -> list[str]:
     return out
 
 
-def build_parser() -> _Parser:
+def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``hopperpin`` command."""
     from .scenarios import SCENARIOS
 
@@ -519,7 +519,7 @@ def _describe_os_error(exc: OSError) -> str:
 
 
 # --------------------------------------------------------------------------- simulate
-#: Command-line options that set a run's fields: option dest -> dotted field name.
+#: The command-line options that set a run's fields, option dest -> dotted field name.
 OPTION_FIELDS: dict[str, str] = {
     "duration": "sim.duration",
     "dt": "sim.dt",
@@ -841,7 +841,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
     return EXIT_OK
 
 
-#: Memory per frame of a replay [bytes]: the live replay's frame schedule (48 measured) and
+#: Memory per frame of a replay [bytes], for the live replay's frame schedule (48 measured) and
 #: the HTML export's recorded animation (11-12 kB measured with tracemalloc at 300-1000 fps
 #: on the drop scenario), with a margin; tests/test_cli.py holds them above the measurement.
 LIVE_FRAME_BYTES = 64

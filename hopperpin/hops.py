@@ -75,7 +75,7 @@ class Hop:
     peak_torque_hip: float = _field("N m", "largest |tau| of the hip over the cycle")
 
 
-#: The fields of a hop record, in order: (name, unit, description).
+#: The fields of a hop record, in order, as (name, unit, description).
 HOP_FIELDS: tuple[tuple[str, str, str], ...] = tuple(
     (f.name, f.metadata["unit"], f.metadata["doc"]) for f in fields(Hop)
 )

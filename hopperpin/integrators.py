@@ -264,7 +264,7 @@ def semi_implicit_acceleration(
 def solve_linear(A: list[list[float]], b: list[float]) -> list[float]:
     """x with A x = b, by Gaussian elimination with partial pivoting (A is modified).
 
-    The row of the largest |pivot| is taken (the first of equals); the compiled engine
+    The row of the largest ``|pivot|`` is taken (the first of equals); the compiled engine
     performs the same operations. Raises ZeroDivisionError if A is singular.
     """
     n = len(b)

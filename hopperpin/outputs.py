@@ -26,7 +26,7 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
-#: The outputs of a run, by name or pattern (figures: ``fig06_trajectories.png`` ...).
+#: The outputs of a run, by name or pattern (the figures as ``fig06_trajectories.png`` ...).
 OUTPUT_PATTERNS: tuple[str, ...] = (
     "results.npz",
     "results.csv",

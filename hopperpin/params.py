@@ -177,7 +177,7 @@ class GroundProfile:
     kind: str = _choice("flat", PROFILE_KINDS)
     """Which profile."""
     angle: float = _param(0.0, "", "rad")
-    """Slope angle [rad], positive uphill in +x (``slope``); |angle| < pi/2."""
+    """Slope angle [rad], positive uphill in +x (``slope``), within (-pi/2, pi/2)."""
     start: float = _param(1.0, "", "m")
     """Where the slope or the rough ground begins [m] (``slope``, ``rough``)."""
     steps: tuple[tuple[float, float], ...] = ()
@@ -234,7 +234,7 @@ class Push:
     start: float | None = _param(None, "", "s", optional=True)
     """When it starts [s]; or give ``phase`` and ``hop``."""
     phase: str | None = field(default=None, metadata={"choices": PUSH_PHASES, "optional": True})
-    """The gait phase it starts in: flight, compression or decompression."""
+    """The gait phase it starts in (flight, compression or decompression)."""
     hop: int = _param(1, "", "1", minimum=1, integer=True)
     """Which hop's phase (from 1)."""
     delay: float = _param(0.0, "", "s", minimum=0.0)
@@ -434,7 +434,7 @@ class SimParams:
     dt: float = _param(1.0e-4, "dt", "s", minimum=0.0, strict=True)
     """Physics step [s]. Chosen from the convergence study (see docs)."""
     control_period: float | None = _param(None, "", "s", minimum=0.0, strict=True, optional=True)
-    """Control period [s]: the controller runs every ``control_period`` seconds and its
+    """Control period [s]; the controller runs every ``control_period`` seconds and its
     torques are held in between. A whole multiple of ``dt`` (to a relative 1e-9); ``None``
     (the default): the controller runs at every physics step. The shipped scenarios set
     1e-4 s (10 kHz), the rate the paper's results are computed at: the rate is part of
@@ -468,7 +468,7 @@ class SimParams:
 
     @property
     def control_decimation(self) -> int:
-        """Physics steps per control period: ``round(control_period / dt)``, 1 if ``None``."""
+        """Physics steps per control period, ``round(control_period / dt)`` (1 if ``None``)."""
         if self.control_period is None:
             return 1
         return round(self.control_period / self.dt)

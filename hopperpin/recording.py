@@ -46,7 +46,7 @@ BLOWUP_SPEED = 1.0e3
 ENERGY_SLACK = 1.0
 
 #: A controller's event inside a step is located to this fraction of the step (the Illinois
-#: variant of regula falsi; at most :data:`EVENT_ITERATIONS` trial steps).
+#: variant of regula falsi; at most ``EVENT_ITERATIONS`` trial steps).
 EVENT_TOLERANCE = 1e-6
 EVENT_ITERATIONS = 12
 
@@ -228,7 +228,7 @@ def events_array(times: list[float], points: list[int], kinds: list[int]) -> np.
 
 
 def finite_speed(v: np.ndarray) -> float:
-    """Largest |v_i| [m/s, rad/s]."""
+    """Largest ``|v_i|`` [m/s, rad/s]."""
     return max(abs(x) for x in v.tolist())
 
 

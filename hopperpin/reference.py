@@ -269,7 +269,7 @@ class ReferenceHopper:
         return z + (k_z + h_z)
 
     def body_tilt(self) -> float:
-        """|beta + theta1 + theta2 + theta3|, the body's pitch [rad]."""
+        """``|beta + theta1 + theta2 + theta3|``, the body's pitch [rad]."""
         q = self.state.q
         return abs(float(q[2] + q[3] + q[4] + q[5]))
 

@@ -69,8 +69,8 @@ CHANNELS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
         "f8",
         "N",
         "[heel, toe] x [f_x, f_z] on the foot, world frame, over the step (in a step split by"
-        " a controller event, the mean over its two parts: f dt is the step's impulse);"
-        " 0 at sample 0",
+        " a controller event, the mean over its two parts, so that f dt is the step's"
+        " impulse); 0 at sample 0",
     ),
     "contact_impulse": (
         (2, 2),
@@ -96,19 +96,19 @@ CHANNELS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
         (2,),
         "i1",
         "",
-        "[heel, toe] ContactMode over the step: 0 free, 1 stick, 2 slip",
+        "[heel, toe] ContactMode over the step (0 free, 1 stick, 2 slip)",
     ),
     "phase": (
         (),
         "i1",
         "",
-        "controller phase over the step: 0 flight, 1 compression, 2 decompression",
+        "controller phase over the step (0 flight, 1 compression, 2 decompression)",
     ),
     "spring_force": (
         (2,),
         "f8",
         "N",
-        "virtual leg spring force (x, z) on the hip: eq. (26) with the preload, as aimed"
+        "virtual leg spring force (x, z) on the hip, eq. (26) with the preload, as aimed"
         " by the stance law, held over the step",
     ),
     "spring_stiffness": ((), "f8", "N/m", "virtual spring stiffness in use (0 in flight)"),

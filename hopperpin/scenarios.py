@@ -59,7 +59,7 @@ from .sim import simulate
 #: The paper's initial configuration (Section IV), as x, z, beta, theta1, theta2, theta3.
 PAPER_INITIAL_Q: tuple[float, ...] = (0.0, 0.5, 0.0, math.pi / 6, -math.pi / 3, math.pi / 6)
 
-#: The controllers' rate in the shipped scenarios [s]: 10 kHz, the rate the paper's
+#: The controllers' period in the shipped scenarios [s], 10 kHz, the rate the paper's
 #: results are computed at (see ``SimParams.control_period``).
 CONTROL_PERIOD = 1.0e-4
 
@@ -415,7 +415,7 @@ def _override_error(field: str, value: Any, reason: str, source: str | None) -> 
 
 
 # --------------------------------------------------------------------------- step size
-#: Largest dt * omega accepted without a warning (omega: stiffest contact mode).
+#: Largest dt * omega accepted without a warning (omega, the stiffest contact mode's).
 MAX_DT_OMEGA = 0.5
 #: Largest dt * D / m accepted without a warning (ground damping rate).
 MAX_DT_DAMPING_RATE = 1.0

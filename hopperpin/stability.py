@@ -42,7 +42,7 @@ from scipy.optimize import linear_sum_assignment
 
 from .exceptions import ParameterError
 
-#: A return map: (n,) -> (n,), or with ``batch=True`` (m, n) -> (m, n).
+#: A return map, (n,) -> (n,), or with ``batch=True`` (m, n) -> (m, n).
 ReturnMap = Callable[[np.ndarray], Any]
 
 #: Outcomes of :func:`find_fixed_point`.

@@ -23,7 +23,8 @@ import math
 
 import numpy as np
 
-#: Below this total load on the sole [N] the foot is unloaded: no centre of pressure.
+#: The total load on the sole [N] below which the foot counts as unloaded, with no centre
+#: of pressure.
 MIN_NORMAL_FORCE = 1e-9
 
 

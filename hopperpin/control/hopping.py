@@ -70,8 +70,8 @@ MEMORY_FIELDS: tuple[str, ...] = (
     "swing_time",
     "foothold_z",
 )
-#: The memory's times [s] and world x positions [m]: a state shifted in time or along the
-#: ground shifts these with it (the rest is invariant).
+#: The memory's times [s] and world x positions [m], which shift with a state shifted in
+#: time or along the ground (the rest is invariant).
 MEMORY_TIMES: tuple[str, ...] = ("touchdown_time", "last_time", "flight_start", "touchdown_eta")
 MEMORY_POSITIONS: tuple[str, ...] = ("touchdown_x", "com0_x", "touchdown_hip_x")
 

@@ -49,7 +49,7 @@ class ChainState(NamedTuple):
     hip_velocity: tuple[Any, Any]
     """Absolute velocity of the hip."""
     rates: tuple[Any, Any, Any, Any]
-    """World angular rates of the four links: betadot, psi1dot, psi2dot, psi3dot."""
+    """World angular rates of the four links (betadot, psi1dot, psi2dot, psi3dot)."""
     centres: tuple[tuple[Any, Any], ...]
     """Each link's centre of mass, relative to the ankle."""
     centre_velocities: tuple[tuple[Any, Any], ...]
