@@ -73,7 +73,7 @@ from .model import COORDINATE_NAMES
 from .params import field_kinds
 from .scenarios import RunConfig, get_scenario
 
-__all__ = ["dump_config", "load_config"]
+__all__ = ["dump_config", "load_config", "read_toml"]
 
 #: The tables of a file: the groups of RunConfig's dotted field names.
 _TABLES: tuple[str, ...] = tuple(
@@ -95,13 +95,21 @@ def _error(path: str, field: str | None, value: Any, reason: str) -> ConfigError
 
 
 # --------------------------------------------------------------------------- reading
-def _read(path: str) -> dict[str, Any]:
+def read_toml(path: str, what: str = "configuration file") -> dict[str, Any]:
+    """A TOML file's contents; every problem a :class:`~hopperpin.exceptions.ConfigError`
+    naming the file (missing, a folder, unreadable, not UTF-8, invalid TOML with its
+    line and column). Configuration files and sweep specifications are read by it.
+
+    Args:
+        path: The file.
+        what: What the file is, as the errors name it.
+    """
     try:
         raw = Path(path).read_bytes()
     except FileNotFoundError:
-        raise _error(path, None, None, "no such configuration file") from None
+        raise _error(path, None, None, f"no such {what}") from None
     except IsADirectoryError:
-        raise _error(path, None, None, "is a directory, not a configuration file") from None
+        raise _error(path, None, None, f"is a directory, not a {what}") from None
     except OSError as exc:
         raise _error(path, None, None, f"cannot read: {exc.strerror or exc}") from None
     try:
@@ -202,7 +210,7 @@ def load_config(path: str | os.PathLike[str]) -> RunConfig:
             damping on the foot's mass.
     """
     spath = os.fspath(path)
-    scenario, flat = _flatten(spath, _read(spath))
+    scenario, flat = _flatten(spath, read_toml(spath))
     try:
         base = get_scenario(scenario)
     except ParameterError as exc:

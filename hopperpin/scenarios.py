@@ -207,6 +207,24 @@ class RunConfig:
         """
         return tuple(_FIELDS)
 
+    def value_of(self, name: str) -> Any:
+        """The value of a field by its dotted name (see :meth:`field_names`).
+
+        ``cfg.value_of("controller.desired_speed")`` is ``cfg.controller.desired_speed``;
+        ``cfg.value_of("model.path")`` is ``cfg.model_path``. After
+        :meth:`with_overrides` it is the value as stored (an int given for a float
+        field reads back as a float).
+
+        Raises:
+            ParameterError: ``name`` is not a field (with the closest field name).
+        """
+        target = _FIELDS.get(name) if isinstance(name, str) else None
+        if target is None:
+            reason = _unknown_field(str(name))
+            raise ParameterError(f"{name}: {reason}", field=str(name), value=name, reason=reason)
+        group, attr = target
+        return getattr(self if group is None else getattr(self, group), attr)
+
     def with_overrides(
         self, overrides: Mapping[str, Any], *, source: str | None = None
     ) -> RunConfig:
