@@ -47,8 +47,8 @@ LAYERS: list[tuple[str, set[str]]] = [
             "config",
         },
     ),
-    ("analysis", {"metrics", "stability"}),
-    ("plots | viz", {"plots", "viz", "mjcf"}),
+    ("analysis", {"metrics", "stability", "gait", "sweep_spec", "sweep_table", "sweep"}),
+    ("plots | viz", {"plots", "viz", "mjcf", "sweep_plots"}),
     ("cli", {"cli"}),
 ]
 LAYER_OF = {module: rank for rank, (_, modules) in enumerate(LAYERS) for module in modules}
@@ -83,6 +83,11 @@ ALLOWED: dict[str, set[str]] = {
     "zmp": set(),
     "metrics": {"hops", "results", "zmp"},
     "stability": {"exceptions"},
+    "sweep_spec": {"config", "exceptions", "scenarios"},
+    "sweep_table": {"exceptions", "files", "metrics", "results", "scenarios"},
+    "sweep": {"batch", "exceptions", "files", "gait", "model", "scenarios"}
+    | {"sweep_spec", "sweep_table"},
+    "sweep_plots": {"exceptions", "plots", "sweep"},
     "plots": {"exceptions", "files", "model", "results", "zmp"},
     "viz": {"viz", "exceptions", "files", "model", "results", "plots"},
     "cli": {
@@ -99,6 +104,10 @@ ALLOWED: dict[str, set[str]] = {
         "plots",
         "results",
         "scenarios",
+        "sweep",
+        "sweep_plots",
+        "sweep_spec",
+        "sweep_table",
         "viz",
     },
 }
