@@ -15,7 +15,7 @@ DOCS_STAMP := $(VENV)/.docs-installed
 $(STAMP): pyproject.toml
 	$(PYTHON) -m venv $(VENV)
 	$(BIN)/python -m pip install --quiet --upgrade pip
-	$(BIN)/python -m pip install --quiet -e '.[dev,mujoco]'
+	$(BIN)/python -m pip install --quiet -e '.[dev,mujoco,cluster]'
 	touch $(STAMP)
 
 run: $(STAMP)
