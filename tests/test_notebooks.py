@@ -18,7 +18,11 @@ KERNEL_NAME = "hopperpin-test-python"
 
 
 def test_the_notebooks_are_there() -> None:
-    assert [p.name for p in NOTEBOOKS] == ["01_paper_walkthrough.ipynb", "02_explore.ipynb"]
+    assert [p.name for p in NOTEBOOKS] == [
+        "01_paper_walkthrough.ipynb",
+        "02_explore.ipynb",
+        "03_stability_and_sweeps.ipynb",
+    ]
 
 
 @pytest.mark.parametrize("path", NOTEBOOKS, ids=lambda p: p.stem)
