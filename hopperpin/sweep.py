@@ -13,7 +13,7 @@ release the GIL). The chunks go to
 
 * ``workers=0``: this process, the engine on every core;
 * ``workers=N`` (default: one per core): N worker processes on this machine
-  (:class:`concurrent.futures.ProcessPoolExecutor`, started by *spawn*, nothing
+  (``concurrent.futures.ProcessPoolExecutor``, started by *spawn*, nothing
   to set up), one engine thread each;
 * ``scheduler="tcp://HOST:PORT"``: the workers of a Dask distributed cluster
   (the ``cluster`` extra: ``pip install 'hopperpin[cluster]'``), one engine thread
@@ -34,7 +34,7 @@ every run is in the journal.
 
 Multipliers. When the spec asks for them (``multipliers = true``), each run that
 completed is handed to a stability function ``stability(cfg, hopper)``, by
-default :func:`hopperpin.gait.gait_stability`, which returns an object with
+default ``hopperpin.gait.gait_stability``, which returns an object with
 ``multipliers`` (complex, shape (n,)), ``accuracy`` and, optionally, ``status``.
 On worker processes and Dask it must be importable by name (a module-level
 function). A :class:`~hopperpin.exceptions.HopperpinError` it raises is written
@@ -85,8 +85,8 @@ from .sweep_table import (
 
 __all__ = ["StabilityFunction", "SweepError", "SweepResult", "load_table", "run_chunk", "run_sweep"]
 
-#: A stability function: (RunConfig, HopperModel) -> an object with ``multipliers``,
-#: ``accuracy`` and optionally ``status``.
+#: The type of a stability function, (RunConfig, HopperModel) -> an object with
+#: ``multipliers``, ``accuracy`` and optionally ``status``.
 StabilityFunction = Callable[[RunConfig, HopperModel], Any]
 
 #: The files a sweep writes into its folder.
@@ -490,7 +490,7 @@ def run_sweep(
             process.
         scheduler: A Dask scheduler's address (``tcp://HOST:PORT``) instead.
         stability: The stability function of the multipliers (default, when the spec
-            asks for them: :func:`hopperpin.gait.gait_stability`); given, the multipliers
+            asks for them: ``hopperpin.gait.gait_stability``); given, the multipliers
             are computed whatever the spec says.
         restart: Discard the runs of a previous sweep in ``out`` and start over.
         progress: Show a progress bar on stderr.

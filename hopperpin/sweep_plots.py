@@ -36,7 +36,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from .sweep import SweepResult
 
-#: The outcome of a run, as the figures colour it: (label, colour).
+#: The outcomes of runs as the figures colour them, (label, colour) pairs.
 OUTCOMES: tuple[tuple[str, str], ...] = (
     ("stable", "#2ca02c"),
     ("completed, not stable", "#f2b705"),

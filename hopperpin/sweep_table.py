@@ -11,7 +11,7 @@ UTF-8), one row per run in run order, with the columns:
 
 Why CSV. ``pandas.read_csv("sweep.csv")`` gives every column its dtype as is
 (int64, float64, bool, object for text; an empty cell is NaN), and so do R, a
-spreadsheet and Python's :mod:`csv` module, with nothing to install. A sweep's
+spreadsheet and Python's ``csv`` module, with nothing to install. A sweep's
 table is small (about 400 bytes a run: 0.4 MB for 1,000 runs), so Parquet's
 compression and column reads buy nothing here, and it would need pyarrow (a
 dependency several times the size of the rest). Floats are written with
@@ -55,6 +55,7 @@ __all__ = [
     "Column",
     "Journal",
     "JournalMismatch",
+    "column_descriptions",
     "multiplier_columns",
     "read_table",
     "run_row",
@@ -357,7 +358,7 @@ class Journal:
         self.path = Path(path)
         self.fingerprint = fingerprint
         self.runs = runs
-        #: Finished runs: run number -> row.
+        #: The finished runs' rows, by run number.
         self.done: dict[int, dict[str, Any]] = {}
         self._handle: Any = None
         self._open()

@@ -355,7 +355,7 @@ def test_dask_cluster_on_localhost_gives_the_same_table_byte_for_byte(mixed) -> 
         threads_per_worker=1,
         processes=True,
         host="127.0.0.1",
-        dashboard_address=None,
+        dashboard_address=":0",  # any free port: no clash with a cluster already running
         silence_logs=logging.ERROR,
     ) as cluster:
         assert len(cluster.workers) == 2
