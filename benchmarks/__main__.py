@@ -16,7 +16,7 @@ from typing import Any
 
 from .common import Settings, environment, jsonable, print_flush
 
-SECTIONS = ("dynamics", "sim", "mujoco", "memory", "batch")
+SECTIONS = ("dynamics", "sim", "mujoco", "memory", "batch", "sweep")
 
 
 def _runner(name: str, settings: Settings, results: dict[str, Any]) -> Callable[[], Any]:
@@ -41,6 +41,10 @@ def _runner(name: str, settings: Settings, results: dict[str, Any]) -> Callable[
         from . import bench_batch
 
         return lambda: bench_batch.run(settings)
+    if name == "sweep":
+        from . import bench_sweep
+
+        return lambda: bench_sweep.run(settings)
     from . import bench_memory
 
     return lambda: bench_memory.run(settings)
