@@ -402,6 +402,16 @@ class _Dask(_Executor):
 
 
 def _executor(workers: int | None, scheduler: str | None) -> _Executor:
+    _check_executor(workers, scheduler)
+    if scheduler is not None:
+        return _Dask(scheduler)
+    if workers is None:
+        workers = os.cpu_count() or 1
+    return _InProcess() if workers == 0 else _Processes(workers)
+
+
+def _check_executor(workers: int | None, scheduler: str | None) -> None:
+    """Refuse bad ``workers`` and ``scheduler`` (before anything is written)."""
     if scheduler is not None:
         if workers is not None:
             raise ParameterError(
@@ -416,16 +426,15 @@ def _executor(workers: int | None, scheduler: str | None) -> _Executor:
                 field="scheduler",
                 value=scheduler,
             )
-        return _Dask(scheduler)
-    if workers is None:
-        workers = os.cpu_count() or 1
-    if isinstance(workers, bool) or not isinstance(workers, int) or workers < 0:
+        return
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, int) or workers < 0
+    ):
         raise ParameterError(
             f"workers = {workers!r}: must be an integer >= 0 (0: in this process)",
             field="workers",
             value=workers,
         )
-    return _InProcess() if workers == 0 else _Processes(workers)
 
 
 # --------------------------------------------------------------------------- the sweep
@@ -507,6 +516,7 @@ def run_sweep(
         MissingOptionalDependency: A scheduler without dask.distributed installed.
     """
     wall0 = time.perf_counter()
+    _check_executor(workers, scheduler)
     if stability is None and spec.multipliers:
         stability = _default_stability(spec)
     fingerprint = spec.fingerprint(None if stability is None else _name(stability))

@@ -25,9 +25,10 @@ from hopperpin.exceptions import (
     ParameterError,
     StiffnessWarning,
 )
-from hopperpin.scenarios import get_scenario
+from hopperpin.model import HopperModel
+from hopperpin.scenarios import RunConfig, get_scenario
 from hopperpin.stability import floquet_multipliers
-from hopperpin.sweep import JOURNAL_NAME, TABLE_NAME, run_sweep
+from hopperpin.sweep import JOURNAL_NAME, TABLE_NAME, SweepResult, run_sweep
 from hopperpin.sweep_spec import load_sweep_spec, sweep_spec_from_dict
 from hopperpin.sweep_table import read_table, run_row
 
@@ -260,7 +261,7 @@ def test_step_size_warning_once_per_message_with_its_count(tmp_path: Path) -> No
 
 # --------------------------------------------------------------------------- rows
 @pytest.fixture(scope="module")
-def mixed(tmp_path_factory: pytest.TempPathFactory) -> tuple[object, Path]:
+def mixed(tmp_path_factory: pytest.TempPathFactory) -> tuple[SweepResult, Path]:
     """The MIXED sweep run in this process, with its output folder."""
     folder = tmp_path_factory.mktemp("mixed")
     spec = load_sweep_spec(write(folder, MIXED))
@@ -269,7 +270,9 @@ def mixed(tmp_path_factory: pytest.TempPathFactory) -> tuple[object, Path]:
     return result, folder
 
 
-def test_rows_are_the_single_runs_figures(mixed, hopper) -> None:  # type: ignore[no-untyped-def]
+def test_rows_are_the_single_runs_figures(
+    mixed: tuple[SweepResult, Path], hopper: HopperModel
+) -> None:
     """Each row equals what the single run of its configuration gives (logged every 10
     steps, run alone): the batch and the unlogged engine change nothing. And the figures
     are those of the hop record, computed here from its arrays directly."""
@@ -305,7 +308,7 @@ def test_rows_are_the_single_runs_figures(mixed, hopper) -> None:  # type: ignor
     assert statuses == {("completed", False), ("completed", True), ("fell", False)}
 
 
-def test_a_fall_ends_early_and_is_not_stable(mixed) -> None:  # type: ignore[no-untyped-def]
+def test_a_fall_ends_early_and_is_not_stable(mixed: tuple[SweepResult, Path]) -> None:
     result, _ = mixed
     fell = [r for r in result.rows if r["status"] == "fell"]
     assert fell and all(r["simulated_time"] < 3.0 and not r["stable"] for r in fell)
@@ -313,7 +316,7 @@ def test_a_fall_ends_early_and_is_not_stable(mixed) -> None:  # type: ignore[no-
     assert result.counts() == {"completed": 5, "fell": 1, "stable": 2}
 
 
-def test_table_reads_back_with_its_dtypes_and_exact_floats(mixed) -> None:  # type: ignore[no-untyped-def]
+def test_table_reads_back_with_its_dtypes_and_exact_floats(mixed: tuple[SweepResult, Path]) -> None:
     result, folder = mixed
     table = read_table(folder / "local" / TABLE_NAME)
     assert list(table)[:4] == [
@@ -336,7 +339,9 @@ def test_table_reads_back_with_its_dtypes_and_exact_floats(mixed) -> None:  # ty
 
 
 # --------------------------------------------------------------------------- executors
-def test_worker_processes_give_the_same_table_byte_for_byte(mixed) -> None:  # type: ignore[no-untyped-def]
+def test_worker_processes_give_the_same_table_byte_for_byte(
+    mixed: tuple[SweepResult, Path],
+) -> None:
     result, folder = mixed
     again = run_sweep(result.spec, out=folder / "processes", workers=2)
     assert again.success and "2 worker processes" in again.executor
@@ -345,7 +350,9 @@ def test_worker_processes_give_the_same_table_byte_for_byte(mixed) -> None:  # t
     ).read_bytes()
 
 
-def test_dask_cluster_on_localhost_gives_the_same_table_byte_for_byte(mixed) -> None:  # type: ignore[no-untyped-def]
+def test_dask_cluster_on_localhost_gives_the_same_table_byte_for_byte(
+    mixed: tuple[SweepResult, Path],
+) -> None:
     """A real scheduler and two worker processes on 127.0.0.1 (the cluster extra, which
     ``make test`` installs)."""
     distributed = pytest.importorskip("distributed")  # installed with .[cluster]
@@ -369,7 +376,7 @@ def test_dask_cluster_on_localhost_gives_the_same_table_byte_for_byte(mixed) -> 
 
 def test_without_dask_the_error_says_how_to_install_it(
     mixed,
-    monkeypatch: pytest.MonkeyPatch,  # type: ignore[no-untyped-def]
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     result, _ = mixed
     monkeypatch.setitem(sys.modules, "distributed", None)
@@ -381,7 +388,7 @@ def test_without_dask_the_error_says_how_to_install_it(
 
 def test_an_unreachable_scheduler_is_one_clear_error(
     mixed,
-    monkeypatch: pytest.MonkeyPatch,  # type: ignore[no-untyped-def]
+    monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     pytest.importorskip("distributed")
     from hopperpin import sweep
@@ -401,14 +408,17 @@ def test_an_unreachable_scheduler_is_one_clear_error(
         ({"scheduler": "127.0.0.1:8786"}, "scheduler = '127.0.0.1:8786'"),
     ],
 )
-def test_bad_executor_arguments(mixed, kwargs, fragment) -> None:  # type: ignore[no-untyped-def]
+def test_bad_executor_arguments(
+    mixed: tuple[SweepResult, Path], kwargs: dict[str, object], fragment: str, tmp_path: Path
+) -> None:
     result, _ = mixed
     with pytest.raises(ParameterError) as info:
-        run_sweep(result.spec, **kwargs)
+        run_sweep(result.spec, out=tmp_path / "out", **kwargs)
     assert fragment in str(info.value)
+    assert not (tmp_path / "out").exists()  # refused before anything was written
 
 
-def test_progress_bar(mixed, capsys: pytest.CaptureFixture[str]) -> None:  # type: ignore[no-untyped-def]
+def test_progress_bar(mixed: tuple[SweepResult, Path], capsys: pytest.CaptureFixture[str]) -> None:
     result, _ = mixed
     run_sweep(result.spec, workers=0, progress=True)
     err = capsys.readouterr().err
@@ -492,7 +502,9 @@ def test_ctrl_c_exits_130_and_the_same_command_resumes(tmp_path: Path) -> None:
     assert sorted(_journal_runs(out / JOURNAL_NAME)) == list(range(48))
 
 
-def test_a_half_written_last_line_is_not_a_finished_run(mixed, tmp_path: Path) -> None:  # type: ignore[no-untyped-def]
+def test_a_half_written_last_line_is_not_a_finished_run(
+    mixed: tuple[SweepResult, Path], tmp_path: Path
+) -> None:
     result, folder = mixed
     lines = (folder / "local" / JOURNAL_NAME).read_text().splitlines(keepends=True)
     out = tmp_path / "torn"
@@ -508,7 +520,7 @@ def test_a_half_written_last_line_is_not_a_finished_run(mixed, tmp_path: Path) -
 def test_another_sweeps_journal_is_refused_until_restart(
     mixed,
     tmp_path: Path,
-    capsys: pytest.CaptureFixture[str],  # type: ignore[no-untyped-def]
+    capsys: pytest.CaptureFixture[str],
 ) -> None:
     _, folder = mixed
     other = write(tmp_path, MIXED.replace("3.0", "2.0"), "other.toml")
@@ -521,16 +533,19 @@ def test_another_sweeps_journal_is_refused_until_restart(
     copy = tmp_path / "copy"
     copy.mkdir()
     (copy / JOURNAL_NAME).write_bytes((target / JOURNAL_NAME).read_bytes())
+    (copy / "sweep_lines.png").write_bytes(b"a figure of another sweep")
     code = cli.main(
         ["sweep", str(other), "--out", str(copy), "--workers", "0", "--quiet", "--restart"]
     )
     assert code == 0
     table = read_table(copy / TABLE_NAME)
     assert np.all(table["simulated_time"] <= 2.0)
+    assert not (copy / "sweep_lines.png").exists()  # this sweep draws heat maps
+    assert (copy / "sweep_outcome.png").is_file()
 
 
 # --------------------------------------------------------------------------- multipliers
-def rotation_multipliers(cfg, hopper):  # type: ignore[no-untyped-def]
+def rotation_multipliers(cfg: RunConfig, hopper: HopperModel) -> object:
     """A stand-in stability function: the multipliers of a linear return map whose
     Jacobian is known in closed form, rho R(theta) with rho = desired speed / 2 and
     theta = 0.3 rad (eigenvalues rho e^{+-0.3 i}), by the generic Floquet code; a desired
@@ -690,7 +705,7 @@ def test_shipped_sweep_spec_is_valid() -> None:
 
 
 # --------------------------------------------------------------------------- figures
-def test_heat_map_cells_are_the_runs_outcomes(mixed) -> None:  # type: ignore[no-untyped-def]
+def test_heat_map_cells_are_the_runs_outcomes(mixed: tuple[SweepResult, Path]) -> None:
     from hopperpin.sweep_plots import OUTCOMES, outcome_codes, sweep_figures
 
     result, _ = mixed
