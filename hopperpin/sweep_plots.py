@@ -36,6 +36,9 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from .sweep import SweepResult
 
+#: The figures a sweep may draw, by file stem.
+FIGURE_STEMS = ("sweep_lines", "sweep_outcome", "sweep_speed_error", "sweep_spectral_radius")
+
 #: The outcomes of runs as the figures colour them, (label, colour) pairs.
 OUTCOMES: tuple[tuple[str, str], ...] = (
     ("stable", "#2ca02c"),
@@ -320,14 +323,20 @@ def save_sweep_figures(
     formats: Sequence[str] = ("png",),
     dpi: int = 150,
 ) -> list[Path]:
-    """Write :func:`sweep_figures` into ``out_dir`` (``sweep_outcome.png`` ...), atomically.
+    """Write :func:`sweep_figures` into ``out_dir`` (``sweep_outcome.png`` ...), atomically,
+    and remove the figures of :data:`FIGURE_STEMS` in those formats that this sweep does
+    not draw (left by another sweep in the folder), so that the folder shows this one's.
 
     Returns:
         The files written (none for a sweep of three or more fields).
     """
     out = Path(out_dir)
     written = []
-    for stem, fig in sweep_figures(result).items():
+    figures = sweep_figures(result)
+    for stem, fig in figures.items():
         for fmt in formats:
             written.append(save_figure(fig, out / f"{stem}.{fmt}", dpi=dpi))
+    for stem in set(FIGURE_STEMS) - set(figures):
+        for fmt in formats:
+            (out / f"{stem}.{fmt}").unlink(missing_ok=True)
     return written
