@@ -17,13 +17,22 @@
    target is at least 1.7x on 2 cores.
 
 The machine is shared and has 2 cores: every figure is a median with its spread over
-rounds, and the load average before and after is stored with them.
+rounds, and the load average before and after is stored with them. So that what the
+other jobs on the machine took can be told from what the sweep costs, the CPU time the
+workers spent is measured too (the worker processes' own accounting: ``getrusage`` of the
+pool's processes once they have ended, of each Dask worker before and after the round):
+the CPU time over the cores is what the wall time would be with the cores to the sweep
+alone, and the CPU time per worker over the wall time is the share of a core each worker
+got; the machine's idle share over the round (``/proc/stat``) says whether a core was
+left free (near 0: the machine was saturated, and what the sweep did not get went to the
+other jobs).
 """
 
 from __future__ import annotations
 
 import logging
 import os
+import resource
 import tempfile
 import time
 from typing import Any
@@ -60,15 +69,62 @@ def _spec(speeds: dict[str, Any], stiffnesses: dict[str, Any]) -> Any:
     )
 
 
-def _sweep_seconds(spec: Any, **executor: Any) -> tuple[float, Any]:
+def _children_cpu() -> float:
+    """CPU seconds of this process's children that have ended (the pool's workers, once
+    the sweep has shut them down)."""
+    usage = resource.getrusage(resource.RUSAGE_CHILDREN)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _machine_jiffies() -> tuple[int, int]:
+    """The machine's CPU time so far, all and idle (``/proc/stat``, in clock ticks)."""
+    try:
+        with open("/proc/stat", encoding="ascii") as handle:
+            values = [int(x) for x in handle.readline().split()[1:]]
+    except OSError:
+        return 0, 0
+    return sum(values), values[3] + values[4]
+
+
+def _idle_since(start: tuple[int, int]) -> float:
+    """Share of the machine's CPU time left idle since ``start`` (NaN if unknown)."""
+    total, idle = _machine_jiffies()
+    elapsed = total - start[0]
+    return (idle - start[1]) / elapsed if elapsed > 0 else float("nan")
+
+
+def _own_cpu() -> float:
+    """CPU seconds of the calling process (run on each Dask worker)."""
+    usage = resource.getrusage(resource.RUSAGE_SELF)
+    return usage.ru_utime + usage.ru_stime
+
+
+def _sweep_seconds(spec: Any, **executor: Any) -> tuple[float, float, Any]:
+    """Wall time, the workers' CPU time (worker processes only) and the result."""
     from hopperpin.sweep import run_sweep
 
     with tempfile.TemporaryDirectory() as folder:
+        cpu0 = _children_cpu()
+        jiffies = _machine_jiffies()
         t0 = time.perf_counter()
         result = run_sweep(spec, out=folder, **executor)
         seconds = time.perf_counter() - t0
+        cpu = _children_cpu() - cpu0
+        _IDLE.append(_idle_since(jiffies))
     assert result.success, result.message
-    return seconds, result
+    return seconds, cpu, result
+
+
+#: The machine's idle share over each sweep timed, in order.
+_IDLE: list[float] = []
+
+
+def _dask_round(spec: Any, client: Any) -> tuple[float, float]:
+    """Wall time of a sweep on a cluster, and the CPU seconds its workers spent."""
+    before = client.run(_own_cpu)
+    seconds = _sweep_seconds(spec, scheduler=client.scheduler.address)[0]
+    after = client.run(_own_cpu)
+    return seconds, sum(after[w] - before[w] for w in after)
 
 
 def _floor_seconds(spec: Any, hopper: Any, n: int) -> float:
@@ -101,19 +157,26 @@ def _thousand(settings: Settings) -> dict[str, Any]:
         rounds, floor_runs = 3, FLOOR_RUNS
     hopper = load_model()
     _floor_seconds(spec, hopper, 4)  # warm-up
-    sweep_s, floor_s, ratios, outcome = [], [], [], ""
+    sweep_s, cpu_s, floor_s, ratios, idle, outcome = [], [], [], [], [], ""
     for r in range(rounds):
         for side in ("sweep", "floor") if r % 2 == 0 else ("floor", "sweep"):
             if side == "sweep":
-                seconds, result = _sweep_seconds(spec)
+                seconds, cpu, result = _sweep_seconds(spec)
                 sweep_s.append(seconds)
+                cpu_s.append(cpu)
+                idle.append(_IDLE[-1])
                 outcome = result.message
                 executor = result.executor
             else:
                 floor_s.append(_floor_seconds(spec, hopper, floor_runs))
         ratios.append((sweep_s[-1] / len(spec)) / (floor_s[-1] / floor_runs))
     total = Stats.of(sweep_s)
+    cores = os.cpu_count() or 1
     return {
+        "worker_cpu_seconds": Stats.of(cpu_s),
+        "cpu_share": Stats.of([c / (w * cores) for c, w in zip(cpu_s, sweep_s, strict=True)]),
+        "machine_idle": Stats.of(idle),
+        "cores": cores,
         "runs": len(spec),
         "duration": DURATION,
         "rounds": rounds,
@@ -144,14 +207,26 @@ def _dask(settings: Settings) -> dict[str, Any]:
         "dashboard_address": ":0",
         "silence_logs": logging.ERROR,
     }
-    with LocalCluster(n_workers=1, **options) as one, LocalCluster(n_workers=2, **options) as two:
-        addresses = {1: one.scheduler_address, 2: two.scheduler_address}
+    from distributed import Client
+
+    with (
+        LocalCluster(n_workers=1, **options) as one,
+        LocalCluster(n_workers=2, **options) as two,
+        Client(one.scheduler_address) as c1,
+        Client(two.scheduler_address) as c2,
+    ):
+        clients = {1: c1, 2: c2}
         for workers in (1, 2):  # warm-up: the workers import hopperpin and load the model
-            _sweep_seconds(spec, scheduler=addresses[workers])
+            _dask_round(spec, clients[workers])
         seconds: dict[int, list[float]] = {1: [], 2: []}
+        busy: dict[int, list[float]] = {1: [], 2: []}
+        idle: dict[int, list[float]] = {1: [], 2: []}
         for r in range(rounds):
             for workers in (1, 2) if r % 2 == 0 else (2, 1):
-                seconds[workers].append(_sweep_seconds(spec, scheduler=addresses[workers])[0])
+                wall, cpu = _dask_round(spec, clients[workers])
+                seconds[workers].append(wall)
+                busy[workers].append(cpu / (wall * workers))
+                idle[workers].append(_IDLE[-1])
     speedup = [a / b for a, b in zip(seconds[1], seconds[2], strict=True)]
     return {
         "runs": len(spec),
@@ -159,6 +234,10 @@ def _dask(settings: Settings) -> dict[str, Any]:
         "rounds": rounds,
         "seconds_1_worker": Stats.of(seconds[1]),
         "seconds_2_workers": Stats.of(seconds[2]),
+        "cpu_per_worker_1": Stats.of(busy[1]),
+        "cpu_per_worker_2": Stats.of(busy[2]),
+        "machine_idle_1": Stats.of(idle[1]),
+        "machine_idle_2": Stats.of(idle[2]),
         "speedup": Stats.of(speedup),
         "target_speedup": DASK_TARGET,
     }
@@ -180,6 +259,17 @@ def run(settings: Settings) -> dict[str, Any]:
         ),
         ("  per run", f"{t['sweep_s_per_run'].fmt()} s", ""),
         (
+            "  CPU time of the worker processes",
+            f"{t['worker_cpu_seconds'].fmt()} s: {t['cpu_share'].fmt(2)} of "
+            f"{t['cores']} cores over the wall time; machine idle {t['machine_idle'].fmt(2)}",
+            "",
+        ),
+        (
+            f"  that CPU time over {t['cores']} cores (the wall time on free cores)",
+            f"{t['worker_cpu_seconds'].scaled(1.0 / t['cores']).fmt()} s",
+            "",
+        ),
+        (
             f"  engine floor ({t['floor_runs']} runs, one batch, every core)",
             f"{t['floor_s_per_run'].fmt()} s per run",
             "",
@@ -192,10 +282,18 @@ def run(settings: Settings) -> dict[str, Any]:
         rows += [
             (
                 f"Dask, {dask['runs']} runs x {dask['duration']:g} s, 1 worker",
-                f"{dask['seconds_1_worker'].fmt()} s",
+                f"{dask['seconds_1_worker'].fmt()} s; CPU per worker "
+                f"{dask['cpu_per_worker_1'].fmt(2)} of the wall time; machine idle "
+                f"{dask['machine_idle_1'].fmt(2)}",
                 "",
             ),
-            ("Dask, 2 workers", f"{dask['seconds_2_workers'].fmt()} s", ""),
+            (
+                "Dask, 2 workers",
+                f"{dask['seconds_2_workers'].fmt()} s; CPU per worker "
+                f"{dask['cpu_per_worker_2'].fmt(2)} of the wall time; machine idle "
+                f"{dask['machine_idle_2'].fmt(2)}",
+                "",
+            ),
             (
                 f"  speed-up, 2 workers / 1 (rounds: {dask['rounds']})",
                 median_ratio_text(dask["speedup"]),
