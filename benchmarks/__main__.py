@@ -30,6 +30,7 @@ SECTIONS = {
     "startup": "bench_startup",
     "gait": "bench_gait",
     "envs": "bench_envs",
+    "sweep": "bench_sweep",
 }
 #: Sections that compare with MuJoCo.
 NEEDS_MUJOCO = ("paper", "batch", "envs")

@@ -48,8 +48,8 @@ LAYERS: list[tuple[str, set[str]]] = [
             "config",
         },
     ),
-    ("analysis", {"metrics", "stability", "gait"}),
-    ("plots | viz", {"plots", "viz", "mjcf"}),
+    ("analysis", {"metrics", "stability", "gait", "sweep_spec", "sweep_table", "sweep"}),
+    ("plots | viz", {"plots", "viz", "mjcf", "sweep_plots"}),
     ("envs", {"envs"}),
     ("cli", {"cli"}),
 ]
@@ -89,6 +89,11 @@ ALLOWED: dict[str, set[str]] = {
     "metrics": {"control", "hops", "results", "zmp"},
     "stability": {"exceptions"},
     "gait": {"control", "engine", "exceptions", "model", "recording", "scenarios", "stability"},
+    "sweep_spec": {"config", "exceptions", "scenarios"},
+    "sweep_table": {"exceptions", "files", "metrics", "results", "scenarios"},
+    "sweep": {"batch", "exceptions", "files", "gait", "model", "scenarios"}
+    | {"sweep_spec", "sweep_table"},
+    "sweep_plots": {"exceptions", "plots", "sweep"},
     "plots": {"control", "exceptions", "files", "model", "results", "zmp"},
     "viz": {"viz", "exceptions", "files", "model", "results", "plots"},
     "envs": {
@@ -119,6 +124,10 @@ ALLOWED: dict[str, set[str]] = {
         "plots",
         "results",
         "scenarios",
+        "sweep",
+        "sweep_plots",
+        "sweep_spec",
+        "sweep_table",
         "viz",
     },
 }
