@@ -985,6 +985,9 @@ def cmd_stability(args: argparse.Namespace) -> int:
     if result.status == "failed":
         _error(f"{cfg.name}: {result.message}")
         return EXIT_RUN_FAILED
+    return EXIT_OK
+
+
 # --------------------------------------------------------------------------- sweep
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``hopperpin sweep``: the runs of a spec into one table, resumed if interrupted."""

@@ -14,9 +14,10 @@ other :class:`~hopperpin.control.base.Controller` is called back, in Python, at 
 control period.
 
 The extension is built against one exact version of Pinocchio (its C++ ABI); if it cannot
-be loaded, :func:`load_engine` says so in one line (:class:`~hopperpin.exceptions.EngineUnavailable`). Nothing
-falls back to the reference silently: ask for ``engine="reference"`` to use it, and the
-results' record says which engine ran.
+be loaded, :func:`load_engine` says so in one line
+(:class:`~hopperpin.exceptions.EngineUnavailable`). Nothing falls back to the reference
+silently: ask for ``engine="reference"`` to use it, and the results' record says which
+engine ran.
 """
 
 from __future__ import annotations
@@ -207,7 +208,8 @@ class CompiledBatch:
         return index
 
     def set_torque(self, index: int, torque: np.ndarray) -> None:
-        """Set the torques a :class:`~hopperpin.control.passive.HeldTorque` hopper holds from now on [N m]."""
+        """Set the torques a :class:`~hopperpin.control.passive.HeldTorque` hopper holds from
+        now on [N m]."""
         self._batch.set_torque(index, [float(x) for x in torque])
 
     def reset(self, index: int, q0: np.ndarray, v0: np.ndarray, t0: float = 0.0) -> None:
@@ -359,8 +361,8 @@ class CompiledBatch:
         return out
 
     def set_torques(self, torques: np.ndarray) -> None:
-        """The torques every hopper (all of them :class:`~hopperpin.control.passive.HeldTorque`) holds from now on,
-        shape (N, 3) [N m]."""
+        """The torques every hopper (all of them
+        :class:`~hopperpin.control.passive.HeldTorque`) holds from now on, shape (N, 3) [N m]."""
         self._batch.set_torques(np.ascontiguousarray(torques, dtype=float).reshape(len(self), 3))
 
     def set_controller_params(

@@ -539,6 +539,15 @@ class GaitStability:
         """True when the status is ``"ok"``."""
         return self.status == "ok"
 
+    @property
+    def accuracy(self) -> float:
+        """The largest of ``multiplier_accuracy``, as
+        :attr:`FloquetResult.accuracy <hopperpin.stability.FloquetResult>` is (what a
+        sweep's stability function returns, :mod:`hopperpin.sweep`)."""
+        return (
+            float(np.max(self.multiplier_accuracy)) if len(self.multiplier_accuracy) else math.nan
+        )
+
     def table(self, smallest: float = 0.05) -> str:
         """A printable account: the outcome, the gait, the fixed point (with the map's
         noise and the step per coordinate) and the multipliers of modulus at least

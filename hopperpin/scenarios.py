@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 import numbers
 import os
+import re
 import sys
 import warnings
 from collections.abc import Callable, Mapping
@@ -223,15 +224,46 @@ class RunConfig:
         :meth:`with_overrides` it is the value as stored (an int given for a float
         field reads back as a float).
 
+        An element of an array field is named by its index, from 0: ``initial.q[1]``,
+        ``ground.profile.steps[0][1]`` (the first step's height), ``pushes[0].force[0]``.
+
         Raises:
-            ParameterError: ``name`` is not a field (with the closest field name).
+            ParameterError: ``name`` is not a field (with the closest field name), or an
+                index is out of range.
         """
+        if isinstance(name, str) and "[" in name:
+            base, tokens = _indexed(name)
+            return _element(self.value_of(base), tokens, name)
         target = _FIELDS.get(name) if isinstance(name, str) else None
         if target is None:
             reason = _unknown_field(str(name))
             raise ParameterError(f"{name}: {reason}", field=str(name), value=name, reason=reason)
         group, attr = target
-        return getattr(self if group is None else getattr(self, group), attr)
+        return getattr(self if group is None else _group(self, group), attr)
+
+    def _elements_applied(self, overrides: Mapping[str, Any], source: str | None) -> dict[str, Any]:
+        """``overrides`` with each element override (``pushes[0].force[0]``) folded into the
+        whole array it changes."""
+        out: dict[str, Any] = {}
+        wholes: dict[str, Any] = {}
+        for name, value in overrides.items():
+            if not (isinstance(name, str) and "[" in name):
+                out[name] = value
+                continue
+            try:
+                base, tokens = _indexed(name)
+                if base in overrides:
+                    reason = f"give {base} or its elements, not both"
+                    raise ParameterError(f"{name}: {reason}", field=name, reason=reason)
+                current = wholes.get(base, self.value_of(base))
+                wholes[base] = _with_element(current, tokens, value, name)
+                with warnings.catch_warnings():  # the whole run is checked below
+                    warnings.simplefilter("ignore", StiffnessWarning)
+                    self.with_overrides({base: wholes[base]})  # the array checked whole
+            except ParameterError as exc:
+                raise _override_error(name, value, exc.reason or str(exc), source) from None
+        out.update(wholes)
+        return out
 
     def with_overrides(
         self, overrides: Mapping[str, Any], *, source: str | None = None
@@ -248,6 +280,10 @@ class RunConfig:
         of is refused. A ``model.path`` is loaded to check it. When the step,
         the integrator, the ground or the model changes, :func:`check_step_size`
         runs on the result.
+
+        An element of an array field is set by its index (see :meth:`value_of`):
+        ``{"pushes[0].force[0]": 80.0, "ground.profile.steps[0][1]": 0.05}``; the
+        array is then checked whole, as if given whole.
 
         Args:
             overrides: Dotted field name -> value (see :meth:`field_names`).
@@ -273,6 +309,7 @@ class RunConfig:
             raise TypeError(f"overrides must be a mapping of dotted names, not {overrides!r}")
         top: dict[str, Any] = {}
         groups: dict[str, dict[str, Any]] = {}
+        overrides = self._elements_applied(overrides, source)
         for name, value in overrides.items():
             target = _FIELDS.get(name) if isinstance(name, str) else None
             if target is None:
@@ -349,6 +386,78 @@ for _group, _cls in (
             _FIELDS[f"{_group}.{_f.name}"] = (_group, _f.name)
 _FIELDS["pushes"] = (None, "pushes")
 del _group, _cls, _f
+
+#: An element path after an array field's name: ``[0].force[1]``.
+_ELEMENT_PATH = re.compile(r"(?:\[\d+\]|\.[A-Za-z_]\w*)+")
+_ELEMENT_TOKEN = re.compile(r"\[(\d+)\]|\.([A-Za-z_]\w*)")
+
+
+def _group(cfg: RunConfig, group: str) -> Any:
+    """The parameter object of a group: ``"ground.profile"`` is ``cfg.ground.profile``."""
+    obj: Any = cfg
+    for part in group.split("."):
+        obj = getattr(obj, part)
+    return obj
+
+
+def _indexed(name: str) -> tuple[str, list[int | str]]:
+    """An element's name split into its array field and its path (indices, field names)."""
+    base, bracket, rest = name.partition("[")
+    path = bracket + rest
+    if base not in _FIELDS or not _ELEMENT_PATH.fullmatch(path):
+        reason = (
+            _unknown_field(base)
+            if base not in _FIELDS
+            else "an element is named by its indices, from 0, e.g. pushes[0].force[1]"
+        )
+        raise ParameterError(f"{name}: {reason}", field=name, value=name, reason=reason)
+    tokens: list[int | str] = [int(i) if i else attr for i, attr in _ELEMENT_TOKEN.findall(path)]
+    return base, tokens
+
+
+def array_field(name: str) -> str:
+    """The array field an element's name indexes: ``pushes[0].force[1]`` -> ``pushes``.
+
+    Raises:
+        ParameterError: Not an element of a known field.
+    """
+    return _indexed(name)[0]
+
+
+def _step(value: Any, token: int | str, name: str) -> Any:
+    """``value[token]`` (an index) or ``value.token`` (a field), or a ParameterError."""
+    if isinstance(token, int):
+        if not isinstance(value, (tuple, list)):
+            reason = f"{type_name(value)} has no elements to index"
+        elif token >= len(value):
+            reason = f"index {token} is out of range: there are {len(value)} (from 0)"
+        else:
+            return value[token]
+    else:
+        if hasattr(value, "__dataclass_fields__") and token in value.__dataclass_fields__:
+            return getattr(value, token)
+        known = list(getattr(value, "__dataclass_fields__", ()))
+        reason = f"has no field {token}" + (did_you_mean(token, known) if known else "")
+    raise ParameterError(f"{name}: {reason}", field=name, value=None, reason=reason)
+
+
+def _element(value: Any, tokens: list[int | str], name: str) -> Any:
+    for token in tokens:
+        value = _step(value, token, name)
+    return value
+
+
+def _with_element(value: Any, tokens: list[int | str], new: Any, name: str) -> Any:
+    """A copy of ``value`` with the element at ``tokens`` replaced by ``new``."""
+    if not tokens:
+        return new
+    token, rest = tokens[0], tokens[1:]
+    inner = _with_element(_step(value, token, name), rest, new, name)
+    if isinstance(token, int):
+        items = list(value)
+        items[token] = inner
+        return tuple(items)
+    return replace(value, **{token: inner})
 
 
 def as_pushes(value: Any) -> tuple[Push, ...]:

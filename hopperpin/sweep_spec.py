@@ -34,8 +34,10 @@ A spec has exactly one of three tables:
   field in the order given, so the same spec and seed give the same runs.
 
 Dotted keys may be written bare (``sim.duration = 8.0`` inside ``[set]``) or
-quoted (``"sim.duration" = 8.0``). An array field (``initial.q``) can be set in
-``[set]`` but not swept.
+quoted (``"sim.duration" = 8.0``). An array field (``initial.q``, ``pushes``) can be set
+in ``[set]`` but not swept; its elements can, by index from 0, in quoted keys:
+``"initial.q[1]"``, ``"ground.profile.steps[0][1]"`` (the first step's height),
+``"pushes[0].force[0]"`` (the first push's f_x; the pushes themselves set in ``[set]``).
 
 Every value is checked by :meth:`RunConfig.with_overrides
 <hopperpin.scenarios.RunConfig.with_overrides>`, the checks of a
@@ -72,7 +74,7 @@ from .exceptions import (
     format_value,
     type_name,
 )
-from .scenarios import RunConfig, get_scenario
+from .scenarios import RunConfig, array_field, get_scenario
 
 __all__ = ["MODES", "Axis", "SweepSpec", "load_sweep_spec", "sweep_spec_from_dict"]
 
@@ -406,7 +408,8 @@ def _fields(source: str, table_name: str, table: Any) -> dict[str, Any]:
     out: dict[str, Any] = {}
 
     def walk(prefix: str, value: Any) -> None:
-        if prefix in names or not isinstance(value, Mapping):
+        # An element of an array field (``pushes[0].force[0]``) is a field too.
+        if prefix in names or "[" in prefix or not isinstance(value, Mapping):
             out[prefix] = value
             return
         for key, item in value.items():
@@ -417,6 +420,9 @@ def _fields(source: str, table_name: str, table: Any) -> dict[str, Any]:
     for field in out:
         if field not in names:
             try:
+                if "[" in field:  # an element: its index is checked on the base
+                    array_field(field)
+                    continue
                 RunConfig().value_of(field)
             except ParameterError as exc:
                 raise _error(
@@ -432,13 +438,17 @@ def _apply(base: RunConfig, overrides: dict[str, Any], source: str) -> RunConfig
 
 
 def _check_sweepable(source: str, mode: str, field: str, value: Any, base: RunConfig) -> None:
-    if isinstance(base.value_of(field), tuple):
+    try:
+        current = base.value_of(field)
+    except ParameterError as exc:
+        raise _error(source, f"[{mode}] {field}", value, str(exc.reason)) from None
+    if isinstance(current, tuple):
         raise _error(
             source,
             f"[{mode}] {field}",
             value,
             "is an array field: it can be set in [set] but not swept (a table column holds "
-            "one number per run)",
+            "one number per run); sweep its elements by index, e.g. initial.q[1]",
         )
 
 

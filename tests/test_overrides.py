@@ -349,3 +349,42 @@ def test_step_check_runs_once_on_the_final_configuration(
         assert "Warning" not in lines[0] and "warnings.warn" not in "\n".join(err)
     else:
         assert lines == []
+
+
+# --------------------------------------------------------------------------- elements
+def test_elements_of_array_fields_are_set_and_read_by_index() -> None:
+    """``initial.q[1]``, ``ground.profile.steps[0][1]``, ``pushes[0].force[0]``: the array
+    changed in that element only, checked whole as if given whole."""
+    push = get_scenario("push")
+    cfg = no_warnings(
+        push.with_overrides,
+        {"pushes[0].force[0]": 80, "pushes[2].phase": "flight", "initial.q[1]": 0.6},
+    )
+    assert cfg.pushes[0] == dataclasses.replace(push.pushes[0], force=(80.0, 0.0))
+    assert cfg.pushes[1] == push.pushes[1]
+    assert cfg.pushes[2] == dataclasses.replace(push.pushes[2], phase="flight")
+    assert cfg.initial.q == (push.initial.q[0], 0.6, *push.initial.q[2:])
+    assert cfg.value_of("pushes[0].force[0]") == 80.0
+    assert cfg.value_of("initial.q[1]") == 0.6
+    steps = get_scenario("step_up").with_overrides({"ground.profile.steps[0][1]": -0.02})
+    assert steps.ground.profile.steps == ((2.5, -0.02),)
+
+
+@pytest.mark.parametrize(
+    ("name", "value", "reason"),
+    [
+        ("pushes[3].force[0]", 1.0, "index 3 is out of range: there are 3"),
+        ("pushes[0].forse[0]", 1.0, "has no field forse; did you mean force?"),
+        ("pushes[0].duration", -1.0, "must be > 0.0 [s]"),
+        ("initial.q[6]", 1.0, "index 6 is out of range: there are 6"),
+        ("initial.q[1]", "high", "element 1 (z) is a string"),
+        ("pushes[0]x", 1.0, "an element is named by its indices"),
+        ("pushs[0].hop", 2, "unknown field; did you mean pushes?"),
+    ],
+)
+def test_bad_elements_are_refused_naming_them(name: str, value, reason: str) -> None:
+    with pytest.raises(ParameterError) as info:
+        get_scenario("push").with_overrides({name: value})
+    assert info.value.field in (name, "pushes[0].duration")
+    assert str(info.value).startswith(f"{name} = ")
+    assert reason in str(info.value)
