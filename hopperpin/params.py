@@ -448,7 +448,8 @@ class SimParams:
     integrator: str = _choice("midpoint", INTEGRATORS)
     """Time-stepping scheme, one of ``INTEGRATORS``."""
     fall_hip_height: float = _param(0.25, "", "m")
-    """The run ends with status ``fell`` if the hip drops below this height [m]."""
+    """The run ends with status ``fell`` if the hip drops below this height above the
+    ground beneath it [m]."""
     fall_body_tilt: float = _param(1.0, "", "rad", minimum=0.0, strict=True)
     """... or if the body pitches beyond this angle [rad]."""
 

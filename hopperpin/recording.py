@@ -16,8 +16,8 @@ Both engines follow the same rules, which the tests check sample by sample:
 * after every step: a speed beyond :data:`BLOWUP_SPEED`, or contact work on the robot
   beyond the energy the ground holds (by more than :data:`ENERGY_SLACK`, i.e. energy the
   contact law created, which only a numerical instability does), stops it as
-  ``diverged``; a hip below ``SimParams.fall_hip_height`` or a body pitch beyond
-  ``SimParams.fall_body_tilt`` stops it as ``fell``.
+  ``diverged``; a hip below ``SimParams.fall_hip_height`` above the ground beneath it,
+  or a body pitch beyond ``SimParams.fall_body_tilt``, stops it as ``fell``.
 """
 
 from __future__ import annotations

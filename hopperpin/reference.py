@@ -260,13 +260,14 @@ class ReferenceHopper:
         self.stop = Stop(status, cause, self.step_index, self.t, tuple(map(float, values)))
 
     def hip_height(self) -> float:
-        """Height of the hip [m], z + the leg's vertical extent (eqs. (6)-(9))."""
-        _, z, beta, th1, th2, _ = self.state.q.tolist()
+        """Height of the hip above the ground beneath it [m]: z + the leg's vertical extent
+        (eqs. (6)-(9)), less the profile's height at the hip's x."""
+        x, z, beta, th1, th2, _ = self.state.q.tolist()
         psi1 = beta + th1
         psi2 = psi1 + th2
-        _, k_z = rotate(*self._knee, math.cos(psi1), math.sin(psi1))
-        _, h_z = rotate(*self._hip, math.cos(psi2), math.sin(psi2))
-        return z + (k_z + h_z)
+        k_x, k_z = rotate(*self._knee, math.cos(psi1), math.sin(psi1))
+        h_x, h_z = rotate(*self._hip, math.cos(psi2), math.sin(psi2))
+        return z + (k_z + h_z) - self.world.terrain.height(x + (k_x + h_x))
 
     def body_tilt(self) -> float:
         """``|beta + theta1 + theta2 + theta3|``, the body's pitch [rad]."""

@@ -205,6 +205,7 @@ def run_chunk(
         [cfg.ground for cfg in configs],
         sim,
         num_threads=max(1, min(threads, len(configs))),
+        pushes=[cfg.pushes for cfg in configs],
     )
     results = batch.run(
         np.array([cfg.initial.q for cfg in configs]),

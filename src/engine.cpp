@@ -268,7 +268,8 @@ double Hopper::hip_height() const {
   const double psi2 = psi1 + state.q[4];
   const Point2 k = rotate(robot->knee_offset, std::cos(psi1), std::sin(psi1));
   const Point2 h = rotate(robot->hip_offset, std::cos(psi2), std::sin(psi2));
-  return state.q[1] + (k.z + h.z);
+  // Above the ground beneath the hip (reference.py).
+  return state.q[1] + (k.z + h.z) - terrain->height(state.q[0] + (k.x + h.x));
 }
 
 double Hopper::body_tilt() const {

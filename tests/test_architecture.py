@@ -48,8 +48,11 @@ LAYERS: list[tuple[str, set[str]]] = [
             "config",
         },
     ),
-    ("analysis", {"metrics", "stability", "gait", "sweep_spec", "sweep_table", "sweep"}),
-    ("plots | viz", {"plots", "viz", "mjcf", "sweep_plots"}),
+    (
+        "analysis",
+        {"metrics", "stability", "gait", "sweep_spec", "sweep_table", "sweep"} | {"robustness"},
+    ),
+    ("plots | viz", {"plots", "viz", "mjcf", "sweep_plots", "robustness_plots"}),
     ("envs", {"envs"}),
     ("cli", {"cli"}),
 ]
@@ -94,6 +97,8 @@ ALLOWED: dict[str, set[str]] = {
     "sweep": {"batch", "exceptions", "files", "gait", "model", "scenarios"}
     | {"sweep_spec", "sweep_table"},
     "sweep_plots": {"exceptions", "plots", "sweep"},
+    "robustness": {"exceptions", "sweep"},
+    "robustness_plots": {"robustness", "sweep"},
     "plots": {"control", "exceptions", "files", "model", "results", "zmp"},
     "viz": {"viz", "exceptions", "files", "model", "results", "plots"},
     "envs": {

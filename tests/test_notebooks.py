@@ -22,6 +22,7 @@ def test_the_notebooks_are_there() -> None:
         "01_paper_walkthrough.ipynb",
         "02_explore.ipynb",
         "03_stability_and_sweeps.ipynb",
+        "04_robustness.ipynb",
     ]
 
 

@@ -795,3 +795,25 @@ def test_in_memory_sweep_writes_nothing(tmp_path: Path, monkeypatch: pytest.Monk
     assert result.success and len(result.rows) == 1 and result.files == ()
     assert list(tmp_path.iterdir()) == []
     assert os.fspath(result.spec.source) == "<spec>"
+
+
+def test_a_sweep_over_a_push_and_a_step_runs_them(hopper: HopperModel) -> None:
+    """Pushes and ground profiles reach the engine from a sweep as from a single run: each
+    row equals its configuration run alone (a small push survived, a large one not)."""
+    spec = sweep_spec_from_dict(
+        {
+            "set": {
+                "sim.duration": 4.5,
+                "pushes": [{"force": [0.0, 0.0], "duration": 0.1, "phase": "flight", "hop": 5}],
+                "ground.profile.kind": "steps",
+                "ground.profile.steps": [[3.0, 0.02]],
+            },
+            "grid": {"pushes[0].force[0]": [50.0, 400.0]},
+        }
+    )
+    result = run_sweep(spec, workers=0)
+    assert [r["status"] for r in result.rows] == ["completed", "fell"]
+    for cfg, row in zip(spec.configs, result.rows, strict=True):
+        alone = cfg.run(hopper)
+        assert row["status"] == alone.status and row["hops"] == len(alone.hops)
+        assert row["simulated_time"] == pytest.approx(alone.t[-1], abs=1e-12)

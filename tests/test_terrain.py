@@ -449,3 +449,19 @@ def test_heights_from_footholds_make_the_gait_translation_invariant(hopper) -> N
         else:  # it aims 5 cm lower above its ground, and falls
             assert b.status == "fell"
     assert replace(base.controller, heights_from_foothold=False) == get_scenario("paper").controller
+
+
+@pytest.mark.parametrize("height", [-0.4, 0.4])
+def test_a_fall_is_judged_above_the_ground_beneath_the_hip(hopper, height) -> None:
+    """The fall threshold is the hip's height above the ground under it: held upright on
+    ground 0.4 m below z = 0 the robot stands (its hip below 0.25 m in the world); limp on
+    ground 0.4 m above, it falls (its hip never below 0.4 m in the world)."""
+    ground = GroundParams(profile=GroundProfile(kind="steps", steps=((-50.0, height),)))
+    q0 = np.array([0.0, height + 0.051, 0.0, math.pi / 6, -math.pi / 3, math.pi / 6])
+    controller = JointHold(kp=1000.0, kd=10.0) if height < 0 else ZeroTorque()
+    r = simulate(hopper, controller, q0, ground=ground, sim=SimParams(duration=1.5))
+    if height < 0:
+        assert r.status == "completed" and r.hip[:, 1].max() < 0.25
+    else:
+        assert r.status == "fell" and r.hip[:, 1].min() > 0.4
+        assert "hip height" in r.message

@@ -136,7 +136,9 @@ class HopBatch:
         self.hopper = cfg.load_model()
         self.batch = CompiledBatch(self.hopper, cfg.sim)
         for _ in range(n):
-            self.batch.add(HoppingController(self.hopper, base, cfg.flight_plan), cfg.ground)
+            self.batch.add(
+                HoppingController(self.hopper, base, cfg.flight_plan), cfg.ground, cfg.pushes
+            )
         self.batch.set_stop_at_apexes(1)
         self.init_q = np.array(cfg.initial.q)
         self.init_v = np.array(cfg.initial.v)

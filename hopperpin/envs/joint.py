@@ -180,7 +180,7 @@ class JointBatch:
         self.chain = Chain(self.hopper)
         self.batch = CompiledBatch(self.hopper, sim)
         for _ in range(n):
-            self.batch.add(HeldTorque(), cfg.ground)
+            self.batch.add(HeldTorque(), cfg.ground, cfg.pushes)
         self.init_q = np.array(cfg.initial.q)
         self.init_v = np.array(cfg.initial.v)
         _, init_hip_z = self._hip(self.init_q[None, :])
