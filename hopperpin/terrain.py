@@ -97,6 +97,37 @@ class Terrain:
             self._segments.append((tx, tz, -tz, tx, length))
         self._upper = [max(self.xs[i], self.xs[i + 1]) for i in range(n)]
 
+    @property
+    def is_flat(self) -> bool:
+        """True if the surface is z = 0 everywhere (the paper's floor)."""
+        return not any(self.zs)
+
+    def section(self, x_lo: float, x_hi: float) -> tuple[np.ndarray, np.ndarray]:
+        """The surface over [x_lo, x_hi], as the polyline's vertices there and its two ends.
+
+        The vertices are in non-decreasing x, a vertical face as two vertices at one x;
+        beyond the polyline's ends its end segments go on (:meth:`height`). A face at an
+        end of the span keeps both of its vertices.
+
+        Returns:
+            x and z of the vertices [m], shape (n,) each, n >= 2.
+
+        Raises:
+            ValueError: x_hi is not above x_lo, or either is not finite.
+        """
+        if not (math.isfinite(x_lo) and math.isfinite(x_hi) and x_hi > x_lo):
+            raise ValueError(f"the span [{x_lo!r}, {x_hi!r}] is not a finite interval")
+        i = bisect.bisect_left(self.xs, x_lo)
+        j = bisect.bisect_right(self.xs, x_hi)
+        xs, zs = list(self.xs[i:j]), list(self.zs[i:j])
+        if not xs or xs[0] > x_lo:
+            xs.insert(0, x_lo)
+            zs.insert(0, self.height(x_lo))
+        if xs[-1] < x_hi:
+            xs.append(x_hi)
+            zs.append(self.height(x_hi))
+        return np.array(xs, dtype=float), np.array(zs, dtype=float)
+
     def height(self, x: float) -> float:
         """The surface's height at x [m] (at a vertical face: the lower side's)."""
         xs, zs = self.xs, self.zs

@@ -108,6 +108,38 @@ def test_distance_above_the_ground_is_the_nearest_point_of_the_polyline(profile)
     assert checked > 3000
 
 
+@pytest.mark.parametrize(
+    "profile",
+    [
+        GroundProfile(kind="slope", angle=-0.2, start=0.5),
+        GroundProfile(kind="steps", steps=((1.0, 0.05), (2.0, -0.04))),
+        GroundProfile(kind="rough", amplitude=0.03, wavelength=0.05, start=-0.2, length=1.0),
+    ],
+)
+def test_a_section_is_the_surface_over_its_span(profile) -> None:
+    """The section over [a, b] starts at a and ends at b; between its vertices it is the
+    profile's height at every x (sampled, a face seen from either side), and it keeps
+    both vertices of a face at either end of the span."""
+    terrain = Terrain(profile)
+    for a, b in ((-3.0, 4.0), (1.0, 3.0), (0.3, 0.31), (-10.0, -9.0), (5.0, 9.0)):
+        xs, zs = terrain.section(a, b)
+        assert xs[0] == a and xs[-1] == b and np.all(np.diff(xs) >= 0)
+        for x in np.linspace(a, b, 1001):
+            i = min(max(int(np.searchsorted(xs, x, side="right")) - 1, 0), len(xs) - 2)
+            while xs[i + 1] == xs[i]:  # a face: the segment after it
+                i += 1
+            z = zs[i] + (zs[i + 1] - zs[i]) * (x - xs[i]) / (xs[i + 1] - xs[i])
+            near = terrain.height(x), terrain.height(x - 1e-12), terrain.height(x + 1e-12)
+            assert min(abs(z - h) for h in near) < 1e-9, (a, b, x)
+    if profile.kind == "steps":
+        xs, zs = terrain.section(1.0, 3.0)  # a face at the span's start, and one inside
+        assert (xs[:2].tolist(), zs[:2].tolist()) == ([1.0, 1.0], [0.0, 0.05])
+        assert (xs[2:4].tolist(), zs[2:4].tolist()) == ([2.0, 2.0], [0.05, -0.04])
+    with pytest.raises(ValueError, match="span"):
+        terrain.section(1.0, 1.0)
+    assert not terrain.is_flat and Terrain(GroundProfile(kind="slope", angle=0.0)).is_flat
+
+
 def test_penetration_is_along_the_face_the_point_is_least_deep_behind() -> None:
     """Inside the ground, the distance is minus the depth behind the nearest face, along
     that face's normal: on a slope its perpendicular depth; at the foot of a step, the
