@@ -90,7 +90,7 @@ ALLOWED: dict[str, set[str]] = {
     "stability": {"exceptions"},
     "gait": {"control", "engine", "exceptions", "model", "recording", "scenarios", "stability"},
     "plots": {"exceptions", "files", "model", "results", "zmp"},
-    "viz": {"viz", "exceptions", "files", "model", "results", "plots"},
+    "viz": {"viz", "exceptions", "files", "model", "results", "plots", "terrain"},
     "envs": {
         "envs",
         "config",
@@ -136,7 +136,8 @@ HEAVY_HOME = {"gymnasium": "envs"}
 VIZ_ALLOWED: dict[str, set[str]] = {
     "__init__": {"scene", "html", "server"},
     "framing": set(),
-    "scene": {"framing"},
+    "ground": set(),
+    "scene": {"framing", "ground"},
     "html": {"scene"},
     "server": {"scene", "html"},
 }

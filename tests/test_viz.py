@@ -16,6 +16,7 @@ pytest.importorskip("meshcat")
 import umsgpack
 
 from hopperpin import HopperModel, MissingOptionalDependency, ParameterError, viz
+from hopperpin.params import GroundProfile
 from hopperpin.results import SimResult
 from hopperpin.scenarios import get_scenario
 
@@ -441,3 +442,297 @@ def test_a_scene_extended_with_a_longer_run_shows_its_samples(paper_result: SimR
     scene.show(last)
     with pytest.raises(ValueError):
         scene.extend(replace(first, arrays={k: v[:0] for k, v in first.arrays.items()}))
+
+
+# --------------------------------------------------------------------------- the world
+def _with_profile(result: SimResult, profile: GroundProfile) -> SimResult:
+    """The same samples, recorded as run on ``profile`` (the scene draws the record's)."""
+    record = replace(result.record, ground=replace(result.record.ground, profile=profile))
+    return replace(result, record=record)
+
+
+def _objects(vis: object, path: str) -> list[dict]:
+    """Every set_object command sent for the node ``path`` (below the scene root)."""
+    full = f"/meshcat/{viz.SCENE_ROOT}/{path}"
+    return [c for c in _commands(vis) if c["type"] == "set_object" and c["path"] == full]
+
+
+def _buffer(geometry: dict, name: str, dtype: type) -> np.ndarray:
+    data = geometry["data"]
+    packed = data["index"] if name == "index" else data["attributes"][name]
+    return np.frombuffer(packed["array"].data, dtype=dtype).reshape(-1, 3)
+
+
+def _expected_span(result: SimResult) -> tuple[float, float]:
+    """The ground the view covers: the hip's and ankle's x range, whole metres, 3 m more."""
+    xs = np.concatenate([result.hip[:, 0], result.ankle[:, 0]])
+    return math.floor(xs.min()) - 3.0, math.ceil(xs.max()) + 3.0
+
+
+def _slope_height(x: np.ndarray, angle: float, start: float) -> np.ndarray:
+    return np.maximum(np.asarray(x) - start, 0.0) * math.tan(angle)
+
+
+def test_a_flat_run_without_pushes_draws_what_it_drew_before(
+    scene: viz.HopperScene, drop_result: SimResult, hopper: HopperModel
+) -> None:
+    """The flat floor stays the slab with its ticks, no push arrow, the same legend and the
+    same animated nodes; a profile that is flat (a level slope, steps without steps) is
+    drawn as the flat floor, command for command."""
+    from hopperpin.viz.ground import GROUND_THICKNESS, GROUND_WIDTH, TICK_SPACING
+
+    vis = scene.viewer
+    x_lo, x_hi = _expected_span(drop_result)
+    (ground,) = _objects(vis, "ground")
+    assert ground["object"]["geometries"][0]["type"] == "BoxGeometry"
+    box = ground["object"]["geometries"][0]
+    assert (box["width"], box["height"], box["depth"]) == pytest.approx(
+        (x_hi - x_lo, GROUND_WIDTH, GROUND_THICKNESS)
+    )
+    transforms = {c["path"]: c["matrix"] for c in _commands(vis) if c["type"] == "set_transform"}
+    T = np.asarray(transforms[f"/meshcat/{viz.SCENE_ROOT}/ground"]).reshape(4, 4).T
+    np.testing.assert_allclose(T, _translation_matrix(0.5 * (x_lo + x_hi), 0.0, -0.0101))
+    ticks = np.arange(x_lo, x_hi + 1e-9, TICK_SPACING)
+    for i, x in enumerate(ticks):
+        T = np.asarray(transforms[f"/meshcat/{viz.SCENE_ROOT}/ticks/{i}"]).reshape(4, 4).T
+        np.testing.assert_allclose(T, _translation_matrix(x, 0.0, 0.0))
+    parts = {
+        c["path"].split(f"/{viz.SCENE_ROOT}/", 1)[1]
+        for c in _commands(vis)
+        if c["type"] == "set_object" and not c["path"].startswith(f"/meshcat/{viz.ROBOT_NODE}/")
+    }
+    assert parts == {
+        "ground",
+        *(f"ticks/{i}" for i in range(len(ticks))),
+        "zmp",
+        *(f"trails/{name}" for name in viz.scene.TRAILS),
+        *(f"contacts/{p}" for p in ("heel", "toe")),
+        *(f"forces/{p}/{part}" for p in ("heel", "toe") for part in ("shaft", "head")),
+    }
+    assert [e.label for e in scene.legend()] == [e.label for e in viz.scene.legend_entries(hopper)]
+    assert len(scene.legend()) == 6
+    animated = {path.lower().split(f"/{viz.SCENE_ROOT}", 1)[1] for path in scene.record(10).clips}
+    assert not any("push" in p for p in animated)
+
+    def normalised(result: SimResult) -> list[dict]:
+        vis = viz.offline_visualizer()
+        s = viz.HopperScene(vis, result, hopper)
+        vis.set_animation(s.record(10), play=False)
+        return [_without_uuids(umsgpack.unpackb(c)) for c in vis.window.commands()]
+
+    flat = normalised(drop_result)
+    for profile in (GroundProfile(kind="slope", angle=0.0), GroundProfile(kind="steps")):
+        assert normalised(_with_profile(drop_result, profile)) == flat
+
+
+def _translation_matrix(x: float, y: float, z: float) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = (x, y, z)
+    return T
+
+
+def _without_uuids(item: object) -> object:
+    """A meshcat command with its random ids (and the references to them) left out."""
+    if isinstance(item, dict):
+        return {
+            k: _without_uuids(v)
+            for k, v in item.items()
+            if not (k == "uuid" or (k in ("geometry", "material") and isinstance(v, str)))
+        }
+    if isinstance(item, list):
+        return [_without_uuids(v) for v in item]
+    return item
+
+
+def _surface_and_solid(vis: object) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The drawn ground mesh: its vertices, its triangles and its vertex colours."""
+    (ground,) = _objects(vis, "ground")
+    geometry = ground["object"]["geometries"][0]
+    assert geometry["type"] == "BufferGeometry"
+    vertices = _buffer(geometry, "position", np.float32).astype(float)
+    faces = _buffer(geometry, "index", np.uint32)
+    colors = _buffer(geometry, "color", np.float32)
+    return vertices, faces, colors
+
+
+def _check_solid(vertices: np.ndarray, faces: np.ndarray, height, span) -> None:
+    """The mesh is the solid below ``height`` over ``span``, across the ground's width,
+    closed and wound outwards: its volume by the divergence theorem is the width times
+    the area between the surface and the bottom, integrated independently."""
+    from hopperpin.viz.ground import GROUND_THICKNESS, GROUND_WIDTH, SURFACE_DROP
+
+    x_lo, x_hi = span
+    assert vertices[:, 0].min() == pytest.approx(x_lo) and vertices[:, 0].max() == pytest.approx(
+        x_hi
+    )
+    np.testing.assert_allclose(np.abs(vertices[:, 1]), 0.5 * GROUND_WIDTH, atol=1e-6)
+    grid = np.linspace(x_lo, x_hi, 200_001)
+    surface = height(grid) - SURFACE_DROP
+    bottom = vertices[:, 2].min()
+    assert bottom == pytest.approx(surface.min() - GROUND_THICKNESS, abs=1e-6)
+    tri = vertices[faces]
+    volume = np.einsum("ij,ij->i", tri[:, 0], np.cross(tri[:, 1], tri[:, 2])).sum() / 6.0
+    area = np.trapezoid(surface - bottom, grid)
+    assert volume == pytest.approx(GROUND_WIDTH * area, rel=1e-5)
+
+
+def test_the_slope_is_drawn_at_tan_angle(drop_result: SimResult) -> None:
+    """Every vertex of the drawn ground that is not on its bottom is on the slope's
+    surface z = (x - start) tan(angle) (0 before start), to a tenth of a millimetre, and
+    the ticks lie on it, turned to it."""
+    angle, start = math.radians(4.0), 0.5
+    result = _with_profile(drop_result, GroundProfile(kind="slope", angle=angle, start=start))
+    vis = viz.offline_visualizer()
+    viz.HopperScene(vis, result)
+    vertices, faces, _ = _surface_and_solid(vis)
+    top = vertices[vertices[:, 2] > vertices[:, 2].min() + 1e-6]
+    np.testing.assert_allclose(top[:, 2], _slope_height(top[:, 0], angle, start), atol=2e-4)
+    span = _expected_span(result)
+    assert {span[0], start, span[1]} <= set(np.round(top[:, 0], 6))  # the ends and the kink
+    _check_solid(vertices, faces, lambda x: _slope_height(x, angle, start), span)
+    _check_ticks(vis, span, lambda x: _slope_height(x, angle, start), lambda x: angle * (x > start))
+
+
+def _check_ticks(vis: object, span, height, slope) -> None:
+    """Ticks every half metre over the span, each at the surface's height [m], its x axis
+    along the surface (slope angle [rad]); kinks are checked for height only."""
+    transforms = {c["path"]: c["matrix"] for c in _commands(vis) if c["type"] == "set_transform"}
+    xs = np.arange(span[0], span[1] + 1e-9, 0.5)
+    for i, x in enumerate(xs):
+        T = np.asarray(transforms[f"/meshcat/{viz.SCENE_ROOT}/ticks/{i}"]).reshape(4, 4).T
+        assert T[0, 3] == pytest.approx(x) and T[1, 3] == 0.0
+        assert T[2, 3] == pytest.approx(float(height(x)), abs=1e-9)
+        left, right = slope(x - 1e-6), slope(x + 1e-6)
+        if left == right:
+            a = float(right)
+            np.testing.assert_allclose(T[:3, 0], (math.cos(a), 0.0, math.sin(a)), atol=1e-12)
+            np.testing.assert_allclose(T[:3, 1], (0.0, 1.0, 0.0), atol=1e-12)
+
+
+def test_steps_are_drawn_with_vertical_faces(drop_result: SimResult) -> None:
+    """A step up and a step down: the top at each level, both levels at each step's x (its
+    vertical face), the face and the sides darker than the top, and the ticks on the
+    higher side of a face."""
+    steps = ((0.5, 0.04), (2.0, -0.03))
+    result = _with_profile(drop_result, GroundProfile(kind="steps", steps=steps))
+
+    def height(x):
+        x = np.asarray(x, dtype=float)
+        return np.where(x < 0.5, 0.0, np.where(x < 2.0, 0.04, -0.03))
+
+    vis = viz.offline_visualizer()
+    viz.HopperScene(vis, result)
+    vertices, faces, colors = _surface_and_solid(vis)
+    bottom = vertices[:, 2].min()
+    top = vertices[vertices[:, 2] > bottom + 1e-6]
+    for x, z in top[:, [0, 2]]:
+        if x in (0.5, 2.0):
+            assert min(abs(z - 0.0), abs(z - 0.04), abs(z + 0.03)) < 2e-4
+        else:
+            assert z == pytest.approx(float(height(x)), abs=2e-4)
+    for x, (before, after) in ((0.5, (0.0, 0.04)), (2.0, (0.04, -0.03))):
+        at = top[np.isclose(top[:, 0], x), 2]
+        assert np.isclose(at, before, atol=2e-4).any() and np.isclose(at, after, atol=2e-4).any()
+    span = _expected_span(result)
+    _check_solid(vertices, faces, height, span)
+    # The walkable top in the ground's colour, the faces and sides darker.
+    lit = colors.sum(axis=1)
+    tri = vertices[faces]
+    normal = np.cross(tri[:, 1] - tri[:, 0], tri[:, 2] - tri[:, 0])
+    normal /= np.linalg.norm(normal, axis=1)[:, None]
+    upward = normal[:, 2] > 0.5
+    assert np.all(lit[faces[upward]] > lit[faces[~upward]].max())
+
+    def upper(x):  # a tick on a face lies on its top
+        return np.maximum(height(x), height(np.asarray(x) - 1e-9))
+
+    _check_ticks(vis, span, upper, lambda x: 0.0)
+
+
+def test_rough_ground_is_drawn_at_its_knots(drop_result: SimResult) -> None:
+    """Rough ground (knots every 5 cm): the drawn surface has a vertex at every knot in the
+    span, at the knot's height, uniform in [-amplitude, amplitude] (seeded), 0 at both ends,
+    and is piecewise linear between them."""
+    amplitude, wavelength, length, start, seed = 0.03, 0.05, 50.0, -1.0, 7
+    profile = GroundProfile(
+        kind="rough",
+        amplitude=amplitude,
+        wavelength=wavelength,
+        length=length,
+        start=start,
+        seed=seed,
+    )
+    n = round(length / wavelength)
+    knots_x = start + wavelength * np.arange(n + 1)
+    knots_z = np.random.default_rng(seed).uniform(-amplitude, amplitude, n + 1)
+    knots_z[[0, -1]] = 0.0
+
+    def height(x):
+        return np.interp(x, knots_x, knots_z)
+
+    result = _with_profile(drop_result, profile)
+    vis = viz.offline_visualizer()
+    viz.HopperScene(vis, result)
+    vertices, faces, _ = _surface_and_solid(vis)
+    span = _expected_span(result)
+    front_top = vertices[(vertices[:, 1] < 0) & (vertices[:, 2] > vertices[:, 2].min() + 1e-6)]
+    inside = knots_x[(knots_x >= span[0]) & (knots_x <= span[1])]
+    drawn_x = front_top[:, 0]
+    for x in np.r_[span[0], inside, span[1]]:  # a vertex at every knot (between: on the line)
+        assert np.min(np.abs(drawn_x - x)) < 1e-5, x
+    np.testing.assert_allclose(front_top[:, 2], height(front_top[:, 0]), atol=2e-4)
+    assert np.all(np.abs(knots_z) <= amplitude)
+    _check_solid(vertices, faces, height, span)
+
+
+def test_the_ground_grows_with_a_run_that_goes_further(paper_result: SimResult) -> None:
+    """A live view of a run on a slope: extended with the longer run, the ground is drawn
+    again over the new span, still on the slope; another run's ground replaces it."""
+    angle, start = math.radians(4.0), 0.5
+    sloped = _with_profile(paper_result, GroundProfile(kind="slope", angle=angle, start=start))
+    first = replace(sloped, arrays={k: v[:20] for k, v in sloped.arrays.items()})
+    vis = viz.offline_visualizer()
+    scene = viz.HopperScene(vis, first)
+    scene.extend(sloped)
+    vertices, _, _ = _surface_and_solid(vis)
+    span = _expected_span(sloped)
+    assert span[1] > _expected_span(first)[1]
+    assert vertices[:, 0].max() == pytest.approx(span[1])
+    top = vertices[vertices[:, 2] > vertices[:, 2].min() + 1e-6]
+    np.testing.assert_allclose(top[:, 2], _slope_height(top[:, 0], angle, start), atol=2e-4)
+    scene.extend(paper_result)  # the flat floor again
+    ground = _objects(vis, "ground")[-1]
+    assert ground["object"]["geometries"][0]["type"] == "BoxGeometry"
+
+
+def _page_commands(page: str) -> list[dict]:
+    """The meshcat commands an exported page replays, decoded."""
+    import base64
+    import re
+
+    return [
+        umsgpack.unpackb(base64.b64decode(b64))
+        for b64 in re.findall(r'handle_command_bytearray\(_b64\("([^"]+)"\)\)', page)
+    ]
+
+
+def test_html_export_of_the_shipped_slope_scenario(tmp_path: Path) -> None:
+    """The slope scenario's replay draws the slope (tan(4 deg) from x = 1 m) under the run."""
+    cfg = get_scenario("slope").with_overrides({"sim.duration": 3.0, "sim.log_every": 20})
+    result = cfg.run()
+    profile = result.record.ground.profile
+    path = viz.export_html(result, tmp_path / "animation.html", fps=10)
+    commands = _page_commands(path.read_text(encoding="utf-8"))
+    (ground,) = [
+        c
+        for c in commands
+        if c["type"] == "set_object" and c["path"] == f"/meshcat/{viz.SCENE_ROOT}/ground"
+    ]
+    vertices = _buffer(ground["object"]["geometries"][0], "position", np.float32).astype(float)
+    top = vertices[vertices[:, 2] > vertices[:, 2].min() + 1e-6]
+    expected = _slope_height(top[:, 0], profile.angle, profile.start)
+    np.testing.assert_allclose(top[:, 2], expected, atol=2e-4)
+    assert top[:, 2].max() == pytest.approx(
+        (_expected_span(result)[1] - 1.0) * math.tan(math.radians(4.0)), abs=2e-4
+    )
+    assert commands[-1]["type"] == "set_animation"

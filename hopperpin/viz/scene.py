@@ -4,7 +4,9 @@ The robot is drawn from the URDF's visual elements (boxes, cylinders and
 spheres) through Pinocchio's :class:`~pinocchio.visualize.MeshcatVisualizer`,
 together with
 
-* the ground, with a tick every half metre so that forward motion shows;
+* the ground: the run's ground profile as a solid (:mod:`hopperpin.viz.ground`; the flat
+  floor as a slab), with a tick every half metre on its surface so that forward motion
+  shows;
 * the trails of the hip, the centre of mass and the ankle, in Fig. 6's colours
   (:data:`hopperpin.plots.TRAJECTORY_COLORS`); each shows the path up to the
   sample on display, never beyond it, and is drawn over the robot;
@@ -39,7 +41,9 @@ from ..exceptions import MissingOptionalDependency
 from ..model import HopperModel
 from ..plots import TRAJECTORY_COLORS, TRAJECTORY_LABELS
 from ..results import SimResult
+from ..terrain import Terrain
 from .framing import CAMERA_DISTANCE, CAMERA_ELEVATION, CAMERA_FOV, Framing
+from .ground import GROUND_THICKNESS, GROUND_WIDTH, solid_mesh, tick_placements
 
 #: Name of the scene's root node in meshcat; everything hopperpin draws is below it.
 SCENE_ROOT = "hopperpin"
@@ -72,6 +76,8 @@ TRAIL_COUNT_PROPERTY = "geometry[drawRange].count"
 
 _GROUND_COLOR = 0xBDBDBD
 _TICK_COLOR = 0x606060
+#: Colour of a ground profile's vertical faces, sides and bottom (its top is _GROUND_COLOR).
+_GROUND_SIDE_COLOR = 0x8C8C8C
 _HIDDEN_SCALE = (1e-4, 1e-4, 1e-4)
 #: Depth (world y) at which the markers and arrows are drawn: in front of the foot.
 _MARKER_Y = -0.06
@@ -133,6 +139,11 @@ def contact_marker_color(hopper: HopperModel) -> str:
 
 def _hex(rgb: Any) -> str:
     return "#" + "".join(f"{round(255 * float(c)):02x}" for c in rgb)
+
+
+def _rgb(color: int) -> np.ndarray:
+    """A 0xRRGGBB colour as (r, g, b) in [0, 1]."""
+    return np.array([(color >> 16) & 255, (color >> 8) & 255, color & 255]) / 255.0
 
 
 def _color(hex_color: str) -> int:
@@ -229,14 +240,7 @@ class HopperScene:
         # Contact-force arrows: a unit shaft along the node's y axis, stretched to the
         # force, and a head of fixed size on its tip.
         for point in ("heel", "toe"):
-            material = mg.MeshLambertMaterial(color=_color(FORCE_COLOR))
-            vis[f"{SCENE_ROOT}/forces/{point}/shaft"].set_object(
-                mg.Cylinder(1.0, ARROW_SHAFT_RADIUS), material
-            )
-            vis[f"{SCENE_ROOT}/forces/{point}/head"].set_object(
-                mg.Cylinder(ARROW_HEAD_LENGTH, radiusTop=0.0, radiusBottom=ARROW_HEAD_RADIUS),
-                material,
-            )
+            self._draw_arrow(f"{SCENE_ROOT}/forces/{point}", FORCE_COLOR)
             vis[f"{SCENE_ROOT}/contacts/{point}"].set_object(
                 mg.Sphere(CONTACT_MARKER_RADIUS),
                 mg.MeshLambertMaterial(color=_color(self._contact_color)),
@@ -245,6 +249,17 @@ class HopperScene:
             mg.Sphere(ZMP_RADIUS), mg.MeshLambertMaterial(color=_color(ZMP_COLOR))
         )
         self.show(0)
+
+    def _draw_arrow(self, base: str, color: str) -> None:
+        """An arrow at node ``base``: a unit shaft along its y axis and a head."""
+        import meshcat.geometry as mg
+
+        material = mg.MeshLambertMaterial(color=_color(color))
+        self.viewer[f"{base}/shaft"].set_object(mg.Cylinder(1.0, ARROW_SHAFT_RADIUS), material)
+        self.viewer[f"{base}/head"].set_object(
+            mg.Cylinder(ARROW_HEAD_LENGTH, radiusTop=0.0, radiusBottom=ARROW_HEAD_RADIUS),
+            material,
+        )
 
     def _ground_span(self) -> tuple[float, float]:
         """The ground's extent: the run's hip and ankle x range, 3 m more each side [m]."""
@@ -256,30 +271,48 @@ class HopperScene:
         return x_lo, x_hi
 
     def _draw_ground(self) -> None:
-        """The ground and its ticks under the whole run."""
+        """The ground and its ticks under the whole run: the flat floor as a slab, any
+        other profile as its solid (:func:`hopperpin.viz.ground.solid_mesh`)."""
         import meshcat.geometry as mg
 
         vis = self.viewer
         x_lo, x_hi = self._ground = self._ground_span()
+        terrain = self._terrain = Terrain(self.result.record.ground.profile)
         ground = vis[f"{SCENE_ROOT}/ground"]
-        ground.set_object(
-            mg.Box([x_hi - x_lo, 0.8, 0.02]), mg.MeshLambertMaterial(color=_GROUND_COLOR)
-        )
-        ground.set_transform(_translation(0.5 * (x_lo + x_hi), 0.0, -0.0101))
-        ticks = np.arange(x_lo, x_hi + 1e-9, 0.5)[:400]
-        tick_geometry = mg.Box([0.012, 0.8, 0.002])
+        if terrain.is_flat:
+            ground.set_object(
+                mg.Box([x_hi - x_lo, GROUND_WIDTH, GROUND_THICKNESS]),
+                mg.MeshLambertMaterial(color=_GROUND_COLOR),
+            )
+            ground.set_transform(_translation(0.5 * (x_lo + x_hi), 0.0, -0.0101))
+        else:
+            # Lit per pixel (Phong): meshcat's Lambert shading is per vertex, and would
+            # change with where the vertices fall. The top in the floor's grey.
+            mesh = solid_mesh(*terrain.section(x_lo, x_hi))
+            colors = np.where(mesh.walkable[:, None], _rgb(_GROUND_COLOR), _rgb(_GROUND_SIDE_COLOR))
+            ground.set_object(
+                mg.TriangularMeshGeometry(mesh.vertices, mesh.faces, color=colors),
+                mg.MeshPhongMaterial(color=0xFFFFFF, vertexColors=True),
+            )
+            ground.set_transform(np.eye(4))
+        tick_geometry = mg.Box([0.012, GROUND_WIDTH, 0.002])
         tick_material = mg.MeshLambertMaterial(color=_TICK_COLOR)
-        for i, x in enumerate(ticks):
+        for i, (x, z, angle) in enumerate(tick_placements(terrain, x_lo, x_hi)):
             node = vis[f"{SCENE_ROOT}/ticks/{i}"]
             node.set_object(tick_geometry, tick_material)
-            node.set_transform(_translation(float(x), 0.0, 0.0))
+            T = _translation(x, 0.0, z)
+            if angle:  # lying on the surface: its x along the slope
+                c, s = math.cos(angle), math.sin(angle)
+                T[:3, :3] = ((c, 0.0, -s), (0.0, 1.0, 0.0), (s, 0.0, c))
+            node.set_transform(T)
 
     def extend(self, result: SimResult) -> None:
         """Show ``result`` from now on: the same run with more samples, or another run,
         drawn as it goes (a live view of a run in progress).
 
         The framing and the trails are those of the new samples; the ground is drawn
-        again if the robot has gone beyond it. The robot's model stays the scene's.
+        again if the robot has gone beyond it or the run's ground is another. The robot's
+        model stays the scene's.
         """
         if len(result) == 0:
             raise ValueError("the results hold no samples")
@@ -288,7 +321,11 @@ class HopperScene:
         self._trail_base = {name: self._thinned(name) for name in TRAILS}
         self._trail_shown = {}
         x_lo, x_hi = self._ground_span()
-        if x_lo < self._ground[0] or x_hi > self._ground[1]:
+        if (
+            x_lo < self._ground[0]
+            or x_hi > self._ground[1]
+            or result.record.ground.profile != self._terrain.profile
+        ):
             self.viewer[f"{SCENE_ROOT}/ticks"].delete()
             self._draw_ground()
 
@@ -371,24 +408,17 @@ class HopperScene:
             p = data.oMf[fid].translation
             f = np.array([forces[i, 0], 0.0, forces[i, 1]], dtype=float)
             norm = float(np.linalg.norm(f))
-            T = _translation(float(p[0]), _MARKER_Y, float(p[2]))
-            shown = np.isfinite(norm) and norm >= MIN_FORCE
-            if shown:
-                T[:3, :3] = pin.Quaternion.FromTwoVectors(
-                    np.array([0.0, 1.0, 0.0]), f / norm
-                ).toRotationMatrix()
-            length = norm * self.force_scale if shown else 0.0
             out[f"{SCENE_ROOT}/contacts/{point}"] = (
                 _translation(float(p[0]), _MARKER_Y, float(p[2])),
                 None,
             )
-            base = f"{SCENE_ROOT}/forces/{point}"
-            out[base] = (T, (1.0, 1.0, 1.0) if shown else _HIDDEN_SCALE)
-            out[f"{base}/shaft"] = (
-                _translation(0.0, 0.5 * length, 0.0),
-                (1.0, max(length, 1e-4), 1.0),
+            self._arrow_poses(
+                out,
+                f"{SCENE_ROOT}/forces/{point}",
+                (float(p[0]), _MARKER_Y, float(p[2])),
+                f,
+                bool(np.isfinite(norm) and norm >= MIN_FORCE),
             )
-            out[f"{base}/head"] = (_translation(0.0, length + 0.5 * ARROW_HEAD_LENGTH, 0.0), None)
 
         zmp = float(r.zmp_cop[k])
         if np.isfinite(zmp):
@@ -397,6 +427,31 @@ class HopperScene:
         else:
             out[f"{SCENE_ROOT}/zmp"] = (_translation(self._last_zmp, _MARKER_Y, 0.0), _HIDDEN_SCALE)
         return out
+
+    def _arrow_poses(
+        self,
+        out: dict[str, tuple[np.ndarray, tuple[float, float, float] | None]],
+        base: str,
+        origin: tuple[float, float, float],
+        force: np.ndarray,
+        shown: bool,
+    ) -> None:
+        """The placements of the arrow at ``base`` for ``force`` [N] from ``origin`` [m]:
+        turned along the force, its shaft ``force_scale`` long per newton, its head of
+        one size on the shaft's tip; hidden if not ``shown``."""
+        T = _translation(*origin)
+        norm = float(np.linalg.norm(force)) if shown else 0.0
+        if shown:
+            T[:3, :3] = pin.Quaternion.FromTwoVectors(
+                np.array([0.0, 1.0, 0.0]), force / norm
+            ).toRotationMatrix()
+        length = norm * self.force_scale
+        out[base] = (T, (1.0, 1.0, 1.0) if shown else _HIDDEN_SCALE)
+        out[f"{base}/shaft"] = (
+            _translation(0.0, 0.5 * length, 0.0),
+            (1.0, max(length, 1e-4), 1.0),
+        )
+        out[f"{base}/head"] = (_translation(0.0, length + 0.5 * ARROW_HEAD_LENGTH, 0.0), None)
 
     def show(self, k: int) -> None:
         """Place every node at sample k in the viewer, and draw the trails up to k."""
