@@ -7,7 +7,10 @@ Figures are built with :class:`matplotlib.figure.Figure` directly, not through
 no figure is kept alive behind the caller's back. In a notebook, a returned
 figure displays as the cell's value.
 
-Time plots shade the stance intervals (controller phase not flight).
+Time plots shade the stance intervals (controller phase not flight), and mark in
+:data:`PUSH_COLOR` each window in which a push acts on the body (``push_force``
+non-zero), with its force written at the top. Fig. 6 draws the run's ground profile
+(the flat floor as the line z = 0) and the hip's path while a push acts.
 
 matplotlib is an optional dependency (``pip install 'hopperpin[viz]'``),
 imported only when a figure is made.
@@ -15,6 +18,7 @@ imported only when a figure is made.
 
 from __future__ import annotations
 
+import itertools
 import os
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -25,6 +29,7 @@ import numpy as np
 from .exceptions import MissingOptionalDependency
 from .files import atomic_write
 from .results import SimResult
+from .terrain import Terrain
 from .zmp import point_mass_carries
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -38,6 +43,8 @@ if TYPE_CHECKING:  # pragma: no cover
 TRAJECTORY_COLORS = {"hip": "#1f77b4", "com": "#000000", "ankle": "#2ca02c"}
 #: Fig. 6's label of each trajectory.
 TRAJECTORY_LABELS = {"hip": "hip", "com": "CoM", "ankle": "ankle"}
+#: Colour of the pushes: their windows in the figures, their arrow in the 3-D view.
+PUSH_COLOR = "#c51b7d"
 
 _TIME_FIGSIZE = (8.5, 3.6)
 _STANCE_COLOR = "0.9"
@@ -75,9 +82,65 @@ def _shade_stance(ax: Axes, result: SimResult) -> None:
         ax.axvspan(a, b, color=_STANCE_COLOR, lw=0, zorder=0, label="stance" if i == 0 else None)
 
 
+def _pushed(result: SimResult) -> np.ndarray:
+    """Per sample, True where a push acts (``push_force`` finite and non-zero)."""
+    f = np.asarray(result.push_force, dtype=float)
+    return np.all(np.isfinite(f), axis=1) & np.any(f != 0.0, axis=1)
+
+
+def push_intervals(result: SimResult) -> list[tuple[float, float, tuple[float, float]]]:
+    """The windows in which a push acts, from the ``push_force`` channel.
+
+    A sample's ``push_force`` is the force over the physics step that ends at it, so a
+    window runs from one step (``record.dt``) before the first sample of a run of non-zero
+    samples to the last one: with every step logged, the push's own window. With sparser
+    logging it spans the logged steps the push acted in. Pushes that overlap make one
+    window.
+
+    Returns:
+        Per window: start and end time [s], and the logged force of largest magnitude in
+        it, (f_x, f_z) [N].
+    """
+    pushed = _pushed(result)
+    if not pushed.any():
+        return []
+    t = np.asarray(result.t, dtype=float)
+    f = np.asarray(result.push_force, dtype=float)
+    edges = np.flatnonzero(np.diff(pushed.astype(np.int8))) + 1
+    bounds = np.concatenate([[0], edges, [pushed.size]])
+    windows = []
+    for a, b in itertools.pairwise(bounds.tolist()):
+        if not pushed[a]:
+            continue
+        peak = a + int(np.argmax(np.hypot(f[a:b, 0], f[a:b, 1])))
+        force = (float(f[peak, 0]), float(f[peak, 1]))
+        windows.append((float(t[a] - result.record.dt), float(t[b - 1]), force))
+    return windows
+
+
+def _mark_pushes(ax: Axes, result: SimResult, annotate: bool) -> None:
+    """Shade each push window, and (``annotate``) write its force at the top."""
+    for i, (a, b, (fx, fz)) in enumerate(push_intervals(result)):
+        label = "push on the body, $(f_x, f_z)$" if i == 0 else None
+        ax.axvspan(a, b, color=PUSH_COLOR, alpha=0.35, lw=0, zorder=0.5, label=label)
+        if annotate:
+            ax.annotate(
+                f"({fx:.3g}, {fz:.3g}) N",
+                xy=(b, 1.0),
+                xycoords=("data", "axes fraction"),
+                xytext=(2, -2),
+                textcoords="offset points",
+                ha="left",
+                va="top",
+                fontsize="x-small",
+                color=PUSH_COLOR,
+            )
+
+
 def _time_axes(axes: Sequence[Axes], result: SimResult) -> None:
-    for ax in axes:
+    for i, ax in enumerate(axes):
         _shade_stance(ax, result)
+        _mark_pushes(ax, result, annotate=i == 0)
         ax.grid(True, lw=0.4, alpha=0.6)
         _legend(ax)
     t = np.asarray(result.t)
@@ -98,7 +161,11 @@ def _desired_speed(result: SimResult) -> float | None:
 
 # --------------------------------------------------------------------------- figures
 def fig6(result: SimResult) -> Figure:
-    """Fig. 6: hip, ankle and centre-of-mass trajectories in the x-z plane [m]."""
+    """Fig. 6: hip, ankle and centre-of-mass trajectories in the x-z plane [m].
+
+    The ground is the run's profile under the paths (the flat floor: z = 0); the hip's
+    path is drawn over in :data:`PUSH_COLOR` where a push acts.
+    """
     fig, (ax,) = _figure((8.5, 3.4))
     for name, style in (("hip", {"lw": 1.2}), ("com", {"lw": 1.0, "ls": "--"}), ("ankle", {})):
         xz = getattr(result, name)
@@ -109,13 +176,42 @@ def fig6(result: SimResult) -> Figure:
             label=TRAJECTORY_LABELS[name],
             **{"lw": 1.2, **style},
         )
-    ax.axhline(0.0, color="0.4", lw=0.8)
+    _draw_ground(ax, result)
+    pushed = _pushed(result)
+    if pushed.any():
+        hip = np.asarray(result.hip, dtype=float)
+        ax.plot(
+            np.where(pushed, hip[:, 0], np.nan),
+            np.where(pushed, hip[:, 1], np.nan),
+            color=PUSH_COLOR,
+            lw=4.0,
+            alpha=0.6,
+            solid_capstyle="butt",
+            zorder=1.5,
+            label="hip while pushed",
+        )
     ax.set_xlabel("x [m]")
     ax.set_ylabel("z [m]")
     ax.set_title("Fig. 6  Hip, ankle and CoM trajectories")
     ax.grid(True, lw=0.4, alpha=0.6)
     _legend(ax)
     return fig
+
+
+def _draw_ground(ax: Axes, result: SimResult) -> None:
+    """The ground under Fig. 6's paths: z = 0, or the run's profile over their x range."""
+    terrain = Terrain(result.record.ground.profile)
+    if terrain.is_flat:
+        ax.axhline(0.0, color="0.4", lw=0.8)
+        return
+    xs = np.concatenate(
+        [np.asarray(getattr(result, n), dtype=float)[:, 0] for n in TRAJECTORY_COLORS]
+    )
+    xs = xs[np.isfinite(xs)]
+    if xs.size == 0 or not xs.max() > xs.min():
+        return
+    x, z = terrain.section(float(xs.min()), float(xs.max()))
+    ax.plot(x, z, color="0.4", lw=0.8, label="ground")
 
 
 def fig7(result: SimResult) -> Figure:

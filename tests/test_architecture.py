@@ -89,7 +89,7 @@ ALLOWED: dict[str, set[str]] = {
     "metrics": {"hops", "results", "zmp"},
     "stability": {"exceptions"},
     "gait": {"control", "engine", "exceptions", "model", "recording", "scenarios", "stability"},
-    "plots": {"exceptions", "files", "model", "results", "zmp"},
+    "plots": {"exceptions", "files", "model", "results", "terrain", "zmp"},
     "viz": {"viz", "exceptions", "files", "model", "results", "plots", "terrain"},
     "envs": {
         "envs",

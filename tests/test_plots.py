@@ -149,3 +149,105 @@ def test_missing_matplotlib(drop_result: SimResult, monkeypatch: pytest.MonkeyPa
     monkeypatch.setitem(sys.modules, "matplotlib.figure", None)
     with pytest.raises(MissingOptionalDependency, match="matplotlib"):
         plots.fig7(drop_result)
+
+
+# --------------------------------------------------------------------------- the world
+_PUSHES = [
+    {"force": [30.0, -40.0], "start": 0.7, "duration": 0.05},
+    {"force": [-60.0, 25.0], "start": 0.95, "duration": 0.1},
+]
+
+
+@pytest.fixture(scope="module")
+def push_result() -> SimResult:
+    """The paper's run for 1.2 s with every step logged, pushed twice."""
+    cfg = get_scenario("paper").with_overrides(
+        {"sim.duration": 1.2, "sim.log_every": 1, "pushes": _PUSHES}
+    )
+    return cfg.run()
+
+
+def _push_patches(ax) -> list:
+    from matplotlib.colors import to_hex
+
+    return [p for p in ax.patches if to_hex(p.get_facecolor()) == plots.PUSH_COLOR]
+
+
+def test_push_windows_are_the_pushes(push_result: SimResult) -> None:
+    """With every step logged, each window is its push's [start, start + duration] (the
+    steps whose midpoint falls in it), with its force; the samples inside are exactly the
+    non-zero ones of push_force."""
+    windows = plots.push_intervals(push_result)
+    assert len(windows) == len(_PUSHES)
+    for (a, b, force), push in zip(windows, _PUSHES, strict=True):
+        assert a == pytest.approx(push["start"], abs=1e-9)
+        assert b == pytest.approx(push["start"] + push["duration"], abs=1e-9)
+        assert force == pytest.approx(tuple(push["force"]))
+    t = push_result.t
+    inside = np.zeros(len(t), dtype=bool)
+    for a, b, _ in windows:
+        inside |= (t > a + 1e-12) & (t <= b + 1e-12)
+    np.testing.assert_array_equal(inside, np.any(push_result.push_force != 0.0, axis=1))
+
+
+def test_time_figures_mark_each_push_and_say_so(push_result: SimResult) -> None:
+    windows = plots.push_intervals(push_result)
+    for stem, make in plots.FIGURES.items():
+        if stem.startswith("fig06"):
+            continue
+        fig = make(push_result)
+        for i, ax in enumerate(fig.axes):
+            patches = _push_patches(ax)
+            assert len(patches) == len(windows), stem
+            for patch, (a, b, _) in zip(patches, windows, strict=True):
+                box = patch.get_bbox()  # in data x
+                assert (box.x0, box.x1) == pytest.approx((a, b))
+            labels = ax.get_legend_handles_labels()[1]
+            assert sum(label.startswith("push on the body") for label in labels) == 1, stem
+            texts = [t.get_text() for t in ax.texts]
+            if i == 0:  # each push's force written at the top of the first axes
+                assert texts == ["(30, -40) N", "(-60, 25) N"], stem
+            else:
+                assert texts == []
+
+
+def test_a_run_without_pushes_has_no_push_marks(hop_result: SimResult) -> None:
+    assert plots.push_intervals(hop_result) == []
+    for fig in plots.paper_figures(hop_result).values():
+        for ax in fig.axes:
+            assert _push_patches(ax) == [] and len(ax.texts) == 0
+            assert not any("push" in label for label in ax.get_legend_handles_labels()[1])
+    lines = plots.fig6(hop_result).axes[0].get_lines()
+    assert [line.get_label() for line in lines[:3]] == ["hip", "CoM", "ankle"]
+    (floor,) = lines[3:]  # the floor, z = 0, unlabelled as before
+    assert floor.get_label().startswith("_") and list(floor.get_ydata()) == [0.0, 0.0]
+
+
+def test_fig6_marks_the_hip_while_pushed(push_result: SimResult) -> None:
+    (line,) = [
+        line
+        for line in plots.fig6(push_result).axes[0].get_lines()
+        if line.get_label() == "hip while pushed"
+    ]
+    acting = np.any(push_result.push_force != 0.0, axis=1)
+    x, z = (np.asarray(d, dtype=float) for d in line.get_data())
+    np.testing.assert_array_equal(np.isfinite(x), acting)
+    np.testing.assert_array_equal(z[acting], push_result.hip[acting, 1])
+
+
+def test_fig6_draws_the_ground_profile() -> None:
+    """On the slope scenario's ground, Fig. 6's ground is z = (x - start) tan(angle) from
+    the slope's start, over the paths' x range."""
+    cfg = get_scenario("slope").with_overrides({"sim.duration": 4.0, "sim.log_every": 50})
+    result = cfg.run()
+    profile = result.record.ground.profile
+    (line,) = [
+        line for line in plots.fig6(result).axes[0].get_lines() if line.get_label() == "ground"
+    ]
+    x, z = (np.asarray(d, dtype=float) for d in line.get_data())
+    np.testing.assert_allclose(
+        z, np.maximum(x - profile.start, 0.0) * np.tan(profile.angle), atol=1e-12
+    )
+    paths = np.concatenate([result.hip[:, 0], result.com[:, 0], result.ankle[:, 0]])
+    assert (x.min(), x.max()) == (paths.min(), paths.max())
+    assert z.max() > 0.05
