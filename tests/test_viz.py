@@ -705,6 +705,77 @@ def test_the_ground_grows_with_a_run_that_goes_further(paper_result: SimResult) 
     assert ground["object"]["geometries"][0]["type"] == "BoxGeometry"
 
 
+@pytest.fixture(scope="module")
+def push_result() -> SimResult:
+    """The paper's run for 1.2 s, pushed twice: down and forward, then back and up."""
+    pushes = [
+        {"force": [30.0, -40.0], "start": 0.7, "duration": 0.05},
+        {"force": [-60.0, 25.0], "start": 0.95, "duration": 0.1},
+    ]
+    cfg = get_scenario("paper").with_overrides({"sim.duration": 1.2, "pushes": pushes})
+    return cfg.run()
+
+
+def _body_centre(hopper: HopperModel, q: np.ndarray) -> np.ndarray:
+    """The body's centre of mass (x, z) [m] from the planar chain: the hip, plus the body's
+    centre in its frame turned by the body's pitch beta + theta1 + theta2 + theta3."""
+    data = hopper.create_data()
+    pin.forwardKinematics(hopper.model, data, q)
+    pin.updateFramePlacements(hopper.model, data)
+    hip = data.oMf[hopper.hip_frame].translation[[0, 2]]
+    _, (cx, cz) = hopper.link_centres()[3]
+    pitch = float(q[2] + q[3] + q[4] + q[5])
+    # A rotation about world y by pitch takes the link's (x, z) to (x c + z s, -x s + z c).
+    c, s = math.cos(pitch), math.sin(pitch)
+    return hip + np.array([cx * c + cz * s, -cx * s + cz * c])
+
+
+def test_the_push_arrow_is_on_the_body_while_a_push_acts(
+    push_result: SimResult, hopper: HopperModel
+) -> None:
+    """At every sample the arrow is shown exactly where push_force is non-zero, from the
+    body's centre of mass (in front of the body), along the force, its shaft force_scale
+    long per newton; the legend lists it."""
+    scene = viz.HopperScene(viz.offline_visualizer(), push_result, hopper)
+    base = viz.scene.PUSH_NODE
+    f = push_result.push_force
+    acting = np.any(f != 0.0, axis=1)
+    assert 0 < acting.sum() < len(push_result)
+    body = next(g for g in scene.visual_model.geometryObjects if g.name == "body_0")
+    front = -float(body.geometry.halfSide[1])
+    for k in range(len(push_result)):
+        poses = scene.poses(k)
+        T, scale = poses[base]
+        if not acting[k]:
+            assert max(scale) < 1e-3, push_result.t[k]
+            continue
+        assert scale == (1.0, 1.0, 1.0)
+        np.testing.assert_allclose(T[[0, 2], 3], _body_centre(hopper, push_result.q[k]), atol=1e-9)
+        assert T[1, 3] < front  # drawn in front of the body
+        norm = math.hypot(*f[k])
+        np.testing.assert_allclose(T[[0, 2], 1], f[k] / norm, atol=1e-9)
+        assert T[1, 1] == pytest.approx(0.0, abs=1e-12)
+        _, (_, length, _) = poses[f"{base}/shaft"]
+        assert length == pytest.approx(norm * scene.force_scale)
+    legend = {e.label: e for e in scene.legend()}
+    (label,) = [name for name in legend if name.startswith("push")]
+    assert legend[label].color == viz.scene.PUSH_COLOR and legend[label].symbol == "arrow"
+    assert viz.scene.has_pushes(push_result)
+
+
+def test_the_recorded_push_arrow_shows_in_the_frames_of_the_push(push_result: SimResult) -> None:
+    scene = viz.HopperScene(viz.offline_visualizer(), push_result)
+    anim = scene.record(fps=100)
+    frames = scene.sample_indices(100)
+    clips = {path.lower(): clip for path, clip in anim.clips.items()}
+    clip = clips[f"/meshcat/{viz.scene.PUSH_NODE}"]
+    (scales,) = [track.values for track in clip.tracks.values() if track.name == "scale"]
+    shown = np.array([min(s) == 1.0 for s in scales])
+    acting = np.any(push_result.push_force[frames] != 0.0, axis=1)
+    np.testing.assert_array_equal(shown, acting)
+    assert acting.any() and not acting.all()
+
+
 def _page_commands(page: str) -> list[dict]:
     """The meshcat commands an exported page replays, decoded."""
     import base64
@@ -736,3 +807,31 @@ def test_html_export_of_the_shipped_slope_scenario(tmp_path: Path) -> None:
         (_expected_span(result)[1] - 1.0) * math.tan(math.radians(4.0)), abs=2e-4
     )
     assert commands[-1]["type"] == "set_animation"
+
+
+def test_html_export_of_the_shipped_push_scenario(tmp_path: Path) -> None:
+    """The push scenario's first push (50 N forward, 0.1 s, as hop 6's flight begins): the
+    replay's push arrow is shown in the frames of the push and hidden in the others, and
+    its legend lists it."""
+    cfg = get_scenario("push").with_overrides({"sim.duration": 2.8, "sim.log_every": 10})
+    result = cfg.run()
+    acting = np.any(result.push_force != 0.0, axis=1)
+    assert acting.any()
+    fx, fz = result.push_force[acting].T  # (a step split by an event logs a share of it)
+    assert np.all((fx > 0.0) & (fx <= 50.0)) and np.all(fz == 0.0) and fx.max() == 50.0
+    fps = 30
+    path = viz.export_html(result, tmp_path / "animation.html", fps=fps)
+    page = path.read_text(encoding="utf-8")
+    legend = page.split(f'<div id="{viz.html.LEGEND_ID}"', 1)[1].split("<script>", 1)[0]
+    assert "push on the body" in legend and viz.scene.PUSH_COLOR in legend
+    commands = _page_commands(page)
+    objects = {c["path"] for c in commands if c["type"] == "set_object"}
+    node = f"/meshcat/{viz.scene.PUSH_NODE}"
+    assert {f"{node}/shaft", f"{node}/head"} <= objects
+    (animation,) = [c for c in commands if c["type"] == "set_animation"]
+    (clip,) = [a["clip"] for a in animation["animations"] if a["path"] == node]
+    (scale,) = [tr for tr in clip["tracks"] if tr["name"] == ".scale"]
+    shown = np.array([min(key["value"]) == 1.0 for key in scale["keys"]])
+    frames = viz.HopperScene(viz.offline_visualizer(), result).sample_indices(fps)
+    np.testing.assert_array_equal(shown, acting[frames])
+    assert 1 <= shown.sum() <= math.ceil(0.1 * fps) + 1

@@ -1,7 +1,7 @@
 """3-D views of a run in meshcat: a live replay and a self-contained HTML file.
 
 * :mod:`hopperpin.viz.scene`: what is drawn (robot, ground, trails, force
-  arrows, markers), as :class:`~hopperpin.viz.scene.HopperScene`, and its legend;
+  and push arrows, markers), as :class:`~hopperpin.viz.scene.HopperScene`, and its legend;
 * :mod:`hopperpin.viz.ground`: the ground profile's solid and its ticks, as meshes;
 * :mod:`hopperpin.viz.framing`: where the camera looks, so that the robot and
   its path fill the frame;

@@ -14,7 +14,11 @@ together with
   arrow from each for its contact force: the shaft ``force_scale`` long per
   newton, the head of one fixed size (hidden below ``MIN_FORCE``);
 * a marker at the zero moment point (the centre of pressure of the contact
-  forces; hidden in flight).
+  forces; hidden in flight);
+* for a run with pushes, an arrow for the push on the body while it acts, from the
+  body's centre of mass along the logged ``push_force`` (the sum of the pushes acting),
+  scaled as the contact forces are and drawn just in front of the body; hidden where
+  ``push_force`` is zero.
 
 :func:`legend_entries` lists what is drawn, with its colour, for the legend
 of the HTML replay and of the live viewer.
@@ -39,7 +43,7 @@ import pinocchio as pin
 
 from ..exceptions import MissingOptionalDependency
 from ..model import HopperModel
-from ..plots import TRAJECTORY_COLORS, TRAJECTORY_LABELS
+from ..plots import PUSH_COLOR, TRAJECTORY_COLORS, TRAJECTORY_LABELS
 from ..results import SimResult
 from ..terrain import Terrain
 from .framing import CAMERA_DISTANCE, CAMERA_ELEVATION, CAMERA_FOV, Framing
@@ -51,6 +55,8 @@ SCENE_ROOT = "hopperpin"
 ROBOT_NODE = f"{SCENE_ROOT}/robot"
 #: The trails, in Fig. 6's order, each the name of the result channel of its (x, z) positions.
 TRAILS = ("hip", "com", "ankle")
+#: The push arrow's node (drawn for a run with pushes only).
+PUSH_NODE = f"{SCENE_ROOT}/push"
 
 #: Colour of the contact-force arrows (matplotlib's tab purple).
 FORCE_COLOR = "#9467bd"
@@ -81,6 +87,8 @@ _GROUND_SIDE_COLOR = 0x8C8C8C
 _HIDDEN_SCALE = (1e-4, 1e-4, 1e-4)
 #: Depth (world y) at which the markers and arrows are drawn: in front of the foot.
 _MARKER_Y = -0.06
+#: The push arrow is drawn this far in front of the body's visual geometry [m].
+_PUSH_CLEARANCE = 0.02
 #: Depth of the trails: the robot's plane (they are drawn over everything).
 _TRAIL_Y = 0.0
 
@@ -111,12 +119,15 @@ class LegendEntry:
     symbol: str
 
 
-def legend_entries(hopper: HopperModel, force_scale: float = 1.0e-3) -> list[LegendEntry]:
+def legend_entries(
+    hopper: HopperModel, force_scale: float = 1.0e-3, *, pushes: bool = False
+) -> list[LegendEntry]:
     """What the view draws besides the robot's links, with the colours it uses.
 
     Args:
         hopper: The robot model (for the colour of its heel and toe markers).
-        force_scale: Length of a contact-force arrow's shaft per newton [m/N].
+        force_scale: Length of a force arrow's shaft per newton [m/N].
+        pushes: The run has pushes (:func:`has_pushes`): list their arrow too.
     """
     entries = [
         LegendEntry(f"{TRAJECTORY_LABELS[name]} path", TRAJECTORY_COLORS[name], "line")
@@ -127,7 +138,18 @@ def legend_entries(hopper: HopperModel, force_scale: float = 1.0e-3) -> list[Leg
         LegendEntry("ZMP (centre of pressure)", ZMP_COLOR, "dot"),
         LegendEntry("heel and toe (H1, H2)", contact_marker_color(hopper), "dot"),
     ]
+    if pushes:
+        label = f"push on the body ({force_scale * 1e3:g} mm per N)"
+        entries.append(LegendEntry(label, PUSH_COLOR, "arrow"))
     return entries
+
+
+def has_pushes(result: SimResult) -> bool:
+    """True if the run was given pushes, or its ``push_force`` is anywhere non-zero."""
+    if result.record.pushes:
+        return True
+    force = np.asarray(result.push_force, dtype=float)
+    return bool(np.any(np.isfinite(force) & (force != 0.0)))
 
 
 def contact_marker_color(hopper: HopperModel) -> str:
@@ -203,6 +225,9 @@ class HopperScene:
             for obj in self.visual_model.geometryObjects
         ]
         self._contact_color = contact_marker_color(self.hopper)
+        self._body_joint = model.frames[self.hopper.body_frame].parentJoint
+        self._push_y = self._in_front_of(self._body_joint) - _PUSH_CLEARANCE
+        self._pushes = has_pushes(result)
         self._framing = Framing(result)
         self._trail_base = {name: self._thinned(name) for name in TRAILS}
         self._trail_shown: dict[str, int] = {}
@@ -212,7 +237,20 @@ class HopperScene:
 
     def legend(self) -> list[LegendEntry]:
         """The legend of this scene (see :func:`legend_entries`)."""
-        return legend_entries(self.hopper, self.force_scale)
+        return legend_entries(self.hopper, self.force_scale, pushes=self._pushes)
+
+    def _in_front_of(self, joint: int) -> float:
+        """The lowest world y of the visual geometry the joint carries, at rest [m]."""
+        fronts = [0.0]
+        for obj in self.visual_model.geometryObjects:
+            if obj.parentJoint != joint:
+                continue
+            obj.geometry.computeLocalAABB()
+            box = obj.geometry.aabb_local
+            corners = np.array(np.meshgrid(*zip(box.min_, box.max_, strict=True))).reshape(3, -1)
+            placed = obj.placement.rotation @ corners + obj.placement.translation[:, None]
+            fronts.append(float(placed[1].min()))
+        return min(fronts)
 
     # ------------------------------------------------------------------ static parts
     def _draw(self) -> None:
@@ -248,6 +286,8 @@ class HopperScene:
         vis[f"{SCENE_ROOT}/zmp"].set_object(
             mg.Sphere(ZMP_RADIUS), mg.MeshLambertMaterial(color=_color(ZMP_COLOR))
         )
+        if self._pushes:
+            self._draw_arrow(PUSH_NODE, PUSH_COLOR)
         self.show(0)
 
     def _draw_arrow(self, base: str, color: str) -> None:
@@ -311,8 +351,8 @@ class HopperScene:
         drawn as it goes (a live view of a run in progress).
 
         The framing and the trails are those of the new samples; the ground is drawn
-        again if the robot has gone beyond it or the run's ground is another. The robot's
-        model stays the scene's.
+        again if the robot has gone beyond it or the run's ground is another; the push
+        arrow is drawn once a run with pushes comes. The robot's model stays the scene's.
         """
         if len(result) == 0:
             raise ValueError("the results hold no samples")
@@ -328,6 +368,9 @@ class HopperScene:
         ):
             self.viewer[f"{SCENE_ROOT}/ticks"].delete()
             self._draw_ground()
+        if not self._pushes and has_pushes(result):
+            self._pushes = True
+            self._draw_arrow(PUSH_NODE, PUSH_COLOR)
 
     # ------------------------------------------------------------------ trails
     def _thinned(self, name: str) -> np.ndarray:
@@ -418,6 +461,14 @@ class HopperScene:
                 (float(p[0]), _MARKER_Y, float(p[2])),
                 f,
                 bool(np.isfinite(norm) and norm >= MIN_FORCE),
+            )
+        if self._pushes:
+            push = np.asarray(r.push_force[k], dtype=float)
+            f = np.array([push[0], 0.0, push[1]])
+            body = data.oMi[self._body_joint].act(model.inertias[self._body_joint].lever)
+            acting = bool(np.all(np.isfinite(f)) and np.any(f != 0.0))
+            self._arrow_poses(
+                out, PUSH_NODE, (float(body[0]), self._push_y, float(body[2])), f, acting
             )
 
         zmp = float(r.zmp_cop[k])

@@ -26,7 +26,7 @@ from ..exceptions import ParameterError
 from ..model import HopperModel
 from ..results import SimResult
 from .html import legend_html
-from .scene import HopperScene, legend_entries, require_meshcat
+from .scene import HopperScene, has_pushes, legend_entries, require_meshcat
 
 
 def start_viewer_server(
@@ -199,7 +199,8 @@ def replay(
     proc = None
     if viewer is None:
         name = str(result.record.scenario or "run")
-        legend = legend_html(legend_entries(hopper), title=f"hopperpin: {name}")
+        entries = legend_entries(hopper, pushes=has_pushes(result))
+        legend = legend_html(entries, title=f"hopperpin: {name}")
         proc, zmq_url, web_url = start_viewer_server(overlay=legend)
         announce(f"meshcat viewer: {web_url}")
         import contextlib
