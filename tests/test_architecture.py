@@ -135,7 +135,7 @@ HEAVY_HOME = {"gymnasium": "envs"}
 #: nothing of the HTML export or the live server.
 VIZ_ALLOWED: dict[str, set[str]] = {
     "__init__": {"scene", "html", "server"},
-    "framing": set(),
+    "framing": {"ground"},
     "ground": set(),
     "scene": {"framing", "ground"},
     "html": {"scene"},

@@ -19,6 +19,7 @@ from hopperpin import HopperModel, MissingOptionalDependency, ParameterError, vi
 from hopperpin.params import GroundProfile
 from hopperpin.results import SimResult
 from hopperpin.scenarios import get_scenario
+from hopperpin.terrain import Terrain
 
 
 @pytest.fixture(scope="module")
@@ -774,6 +775,92 @@ def test_the_recorded_push_arrow_shows_in_the_frames_of_the_push(push_result: Si
     acting = np.any(push_result.push_force[frames] != 0.0, axis=1)
     np.testing.assert_array_equal(shown, acting)
     assert acting.any() and not acting.all()
+
+
+def _shifted_ground_run(height: float) -> SimResult:
+    """The paper's 2.3 s on ground raised everywhere by ``height`` (a step far behind the
+    start), dropped from as high above it; measured from its footholds, the controller
+    hops as on the floor, raised (docs/terrain.md). The fall check's hip height is world
+    z, so it is lowered with the ground."""
+    base = get_scenario("paper")
+    q = list(base.initial.q)
+    q[1] += height
+    return base.with_overrides(
+        {
+            "sim.duration": 2.3,
+            "ground.profile.kind": "steps",
+            "ground.profile.steps": [[-5.0, height]],
+            "initial.q": q,
+            "controller.heights_from_foothold": True,
+            "sim.fall_hip_height": min(0.25, 0.25 + height),
+        }
+    ).run()
+
+
+def _check_framing(scene: viz.HopperScene, result: SimResult, recent: float = 0.5) -> None:
+    """At every frame, in a 4:3 view: the whole robot; the ground under the hip and under
+    the ankle, in the bottom third; the hip's, CoM's and ankle's path over the last
+    ``recent`` seconds between the top and bottom edges (across, the view follows the
+    hip as on the floor: at 1 m/s half a second of path is wider than the view)."""
+    terrain = Terrain(result.record.ground.profile)
+    gmodel = scene.visual_model
+    corners = {}
+    for obj in gmodel.geometryObjects:
+        half = getattr(obj.geometry, "halfSide", None)
+        if half is not None:
+            signs = np.array(np.meshgrid([-1, 1], [-1, 1], [-1, 1])).reshape(3, -1).T
+            corners[obj.name] = signs * np.asarray(half)
+    t = result.t
+    for k in scene.sample_indices(10):
+        poses = scene.poses(int(k))
+        root = _matrix(poses[viz.SCENE_ROOT])
+
+        def ndc(points: np.ndarray, root: np.ndarray = root) -> np.ndarray:
+            return _project((root @ np.c_[points, np.ones(len(points))].T)[:3].T, 4 / 3)
+
+        world = [
+            (poses[f"{viz.ROBOT_NODE}/visuals/{name}"][0] @ np.c_[c, np.ones(8)].T)[:3].T
+            for name, c in corners.items()
+        ]
+        assert np.all(np.abs(ndc(np.vstack(world))) < 1.0), t[k]
+        for x in (result.hip[k, 0], result.ankle[k, 0]):
+            y = ndc(np.array([[x, 0.0, terrain.height(x)]]))[0, 1]
+            assert -1.0 < y < -1 / 3, (t[k], x, y)
+        past = (t >= t[k] - recent) & (t <= t[k])
+        for name in viz.scene.TRAILS:
+            xz = getattr(result, name)[past]
+            path = ndc(np.c_[xz[:, 0], np.zeros(len(xz)), xz[:, 1]])
+            assert np.all(np.abs(path[:, 1]) < 1.0), (t[k], name)
+
+
+@pytest.mark.parametrize("height", [-0.5, 0.5])
+def test_the_view_follows_ground_raised_or_lowered(height: float) -> None:
+    """Ground half a metre below or above the floor: the robot, its ground and its recent
+    path are framed as on the floor (the floor's framing kept z = 0 in view and would cut
+    the lowered ground off, and leave the raised one high in the frame)."""
+    result = _shifted_ground_run(height)
+    assert result.status == "completed" and len(result.hops) >= 3
+    _check_framing(viz.HopperScene(viz.offline_visualizer(), result), result)
+
+
+@pytest.mark.parametrize(
+    ("scenario", "duration"), [("slope", 9.0), ("step_up", 4.0), ("step_down", 4.0)]
+)
+def test_the_view_frames_the_shipped_terrain_scenarios(scenario: str, duration: float) -> None:
+    """The shipped slope (4 degrees, 0.5 m/s: climbs 0.25 m in 9 s) and steps (+-4 cm at
+    2.5 m): robot, ground and recent path in the frame throughout."""
+    cfg = get_scenario(scenario).with_overrides({"sim.duration": duration, "sim.log_every": 50})
+    result = cfg.run()
+    assert result.status == "completed"
+    _check_framing(viz.HopperScene(viz.offline_visualizer(), result), result)
+    if scenario == "slope":
+        assert terrain_rise(result) > 0.2
+
+
+def terrain_rise(result: SimResult) -> float:
+    """How far the ground under the hip rose over the run [m]."""
+    terrain = Terrain(result.record.ground.profile)
+    return terrain.height(result.hip[-1, 0]) - terrain.height(result.hip[0, 0])
 
 
 def _page_commands(page: str) -> list[dict]:

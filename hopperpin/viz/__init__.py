@@ -3,8 +3,8 @@
 * :mod:`hopperpin.viz.scene`: what is drawn (robot, ground, trails, force
   and push arrows, markers), as :class:`~hopperpin.viz.scene.HopperScene`, and its legend;
 * :mod:`hopperpin.viz.ground`: the ground profile's solid and its ticks, as meshes;
-* :mod:`hopperpin.viz.framing`: where the camera looks, so that the robot and
-  its path fill the frame;
+* :mod:`hopperpin.viz.framing`: where the camera looks, so that the robot, its
+  ground and its path fill the frame;
 * :mod:`hopperpin.viz.html`: the offline replay,
   :func:`~hopperpin.viz.html.export_html`, one HTML file that plays in any
   browser without a server;

@@ -3,10 +3,14 @@
 The camera stays put, looking at the scene's origin; the scene is shifted and
 scaled (uniformly) so that what matters fills the frame:
 
-* vertically, from just below the ground line to just above the robot's
-  highest point over a window around the time shown ([t - 0.6 s, t + 0.5 s]),
-  averaged over t +- 0.4 s so that the view zooms gently (the average window
-  lies inside the first, so nothing of the robot is ever cut off);
+* vertically, from just below the ground to just above the robot's highest
+  point over a window around the time shown ([t - 0.6 s, t + 0.5 s]), averaged
+  over t +- 0.4 s so that the view zooms gently (the average window lies inside
+  the first, so nothing of the robot is ever cut off). The ground is the lowest
+  point of the run's ground profile within half a metre of the hip over the same
+  window, averaged the same way, so that where the ground rises or falls (a
+  slope, a step) the view rises and falls with it and never cuts it off: the
+  flat floor's ground line is z = 0;
 * horizontally, the centre follows the hip, which sits ahead of it by up to
   a fifth of the view's height when the robot moves, so that the path it has
   come along shows behind it.
@@ -19,6 +23,8 @@ import math
 import numpy as np
 
 from ..results import SimResult
+from ..terrain import Terrain
+from .ground import lowest_ground
 
 #: The camera's vertical field of view [deg].
 CAMERA_FOV = 30.0
@@ -41,6 +47,7 @@ _FRAMING_SMOOTH = 0.4  # ... averaged over t +- smooth (<= future, so nothing is
 _LEAD = 0.22  # the hip sits this share of the view height ahead of the centre ...
 _LEAD_SPEED = 0.3  # ... when it moves at this speed or faster [m/s] ...
 _LEAD_WINDOW = 1.0  # ... on average over the seconds before
+_GROUND_REACH = 0.5  # the ground within this distance of the hip is kept in view [m]
 
 
 class Framing:
@@ -67,9 +74,29 @@ class Framing:
         past = round(_FRAMING_PAST / _FRAMING_STEP)
         future = round(_FRAMING_FUTURE / _FRAMING_STEP)
         window = np.array([highest[max(0, j - past) : j + future + 1].max() for j in range(n_bins)])
-        top_of_view = np.maximum(_moving_mean(window, round(_FRAMING_SMOOTH / _FRAMING_STEP)), 0)
-        self.height = np.maximum(top_of_view + _TOP_MARGIN + _GROUND_MARGIN, _MIN_VIEW_HEIGHT)
-        self.centre_z = -_GROUND_MARGIN + 0.5 * self.height
+        smooth = round(_FRAMING_SMOOTH / _FRAMING_STEP)
+        terrain = Terrain(result.record.ground.profile)
+        if terrain.is_flat:
+            ground = np.zeros(n_bins)
+        else:
+            # The hip's x range in each bin, then over each bin's window, widened by the reach.
+            x_lo = np.full(n_bins, np.inf)
+            x_hi = np.full(n_bins, -np.inf)
+            np.minimum.at(x_lo, bins, hip_x)
+            np.maximum.at(x_hi, bins, hip_x)
+            x_lo, x_hi = -_fill(-x_lo), _fill(x_hi)
+            span = [slice(max(0, j - past), j + future + 1) for j in range(n_bins)]
+            lowest = lowest_ground(
+                terrain,
+                np.array([x_lo[w].min() for w in span]) - _GROUND_REACH,
+                np.array([x_hi[w].max() for w in span]) + _GROUND_REACH,
+            )
+            ground = _moving_mean(lowest, smooth)
+        top_of_view = np.maximum(_moving_mean(window, smooth), ground)
+        self.height = np.maximum(
+            top_of_view - ground + _TOP_MARGIN + _GROUND_MARGIN, _MIN_VIEW_HEIGHT
+        )
+        self.centre_z = ground - _GROUND_MARGIN + 0.5 * self.height
         # Mean forward speed of the hip over the time before, for where the hip sits:
         # ahead of the centre, so that the path it has come along shows behind it.
         x_grid = np.interp(self.grid, t, hip_x)

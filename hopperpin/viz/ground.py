@@ -145,3 +145,17 @@ def tick_placements(terrain: Terrain, x_lo: float, x_hi: float) -> list[tuple[fl
     xs, zs = terrain.section(x_lo, x_hi)
     ticks = np.arange(x_lo, x_hi + 1e-9, TICK_SPACING)[:MAX_TICKS]
     return [(float(x), *surface_point(xs, zs, float(x))) for x in ticks]
+
+
+def lowest_ground(terrain: Terrain, x_lo: np.ndarray, x_hi: np.ndarray) -> np.ndarray:
+    """The lowest point of the surface over each span [x_lo[i], x_hi[i]] [m].
+
+    A span that is not finite, or empty (x_hi < x_lo), gives NaN.
+    """
+    lo, hi = np.broadcast_arrays(np.asarray(x_lo, dtype=float), np.asarray(x_hi, dtype=float))
+    out = np.full(lo.shape, np.nan)
+    for i, (a, b) in enumerate(zip(lo.flat, hi.flat, strict=True)):
+        if not (math.isfinite(a) and math.isfinite(b)) or b < a:
+            continue
+        out.flat[i] = terrain.section(a, b)[1].min() if b > a else terrain.height(a)
+    return out
