@@ -212,3 +212,72 @@ def test_the_view_fills_every_third_of_the_frame(
     shares = [float(part.mean()) for part in (*rows, *cols)]
     assert min(shares) > 0.004, shares
     assert drawn.mean() > 0.08, drawn.mean()
+
+
+#: The push arrow's colour (hopperpin.plots.PUSH_COLOR), as 8-bit RGB.
+_PUSH_RGB = np.array([0xC5, 0x1B, 0x7D])
+
+
+def _without_legend(page: str) -> str:
+    """The exported page with its legend hidden (its swatches have the view's colours)."""
+    tag = f'id="{viz.html.LEGEND_ID}" style="'
+    assert tag in page
+    return page.replace(tag, tag + "display: none; ", 1)
+
+
+def test_the_push_arrow_shows_while_the_push_acts(chromium: str, tmp_path: Path) -> None:
+    """The push scenario up to its first push (50 N forward for 0.1 s from hop 6's flight):
+    the arrow's colour is drawn in the middle of the push and gone 0.1 s after it, and the
+    page runs without errors."""
+    from hopperpin.plots import PUSH_COLOR, push_intervals
+
+    assert "#" + "".join(f"{c:02x}" for c in _PUSH_RGB) == PUSH_COLOR
+    cfg = get_scenario("push").with_overrides({"sim.duration": 2.9, "sim.log_every": 10})
+    result = cfg.run()
+    ((start, end, _),) = push_intervals(result)
+    exported = viz.export_html(result, tmp_path / "animation.html")
+    page = _without_legend(exported.read_text(encoding="utf-8"))
+
+    def share(seek: float, name: str) -> float:
+        html = tmp_path / f"{name}.html"
+        html.write_text(_with_hook(page, seek=seek))
+        log = _screenshot(chromium, html, tmp_path / f"{name}.png", tmp_path)
+        assert _problems(log) == []
+        img = _rgb(tmp_path / f"{name}.png")
+        return float((np.abs(img - _PUSH_RGB).max(axis=2) < 40).mean())
+
+    during, after = share(0.5 * (start + end), "during"), share(end + 0.1, "after")
+    assert during > 5e-4, during
+    assert after < 1e-5, after
+
+
+def test_the_slope_rises_across_the_view(chromium: str, tmp_path: Path) -> None:
+    """On the slope scenario, on the slope: the ground's far edge (the top of what the
+    ground draws, against the same scene without it, both on a black background) climbs
+    from the left of the view to the right."""
+    cfg = get_scenario("slope").with_overrides({"sim.duration": 8.0, "sim.log_every": 50})
+    result = cfg.run()
+    seek = 7.5
+    pages = {}
+    for name, hidden in (("page", ()), ("reference", ("ground", "ticks"))):
+        vis = viz.offline_visualizer()
+        scene = viz.HopperScene(vis, result)
+        for side in ("top_color", "bottom_color"):
+            vis["/Background"].set_property(side, [0.0, 0.0, 0.0])
+        for part in hidden:
+            vis[f"{viz.SCENE_ROOT}/{part}"].set_property("visible", False)
+        vis.set_animation(scene.record(30), play=True)
+        pages[name] = tmp_path / f"{name}.html"
+        pages[name].write_text(_with_hook(vis.static_html(), seek=seek))
+        log = _screenshot(chromium, pages[name], tmp_path / f"{name}.png", tmp_path)
+        assert _problems(log) == []
+    drawn = np.abs(_rgb(tmp_path / "page.png") - _rgb(tmp_path / "reference.png")).max(axis=2)
+    ground = drawn > 40
+    assert (
+        ground[:, : _WIDTH // 4].any(axis=0).all() and ground[:, -_WIDTH // 4 :].any(axis=0).all()
+    )
+    top = np.argmax(ground, axis=0)  # the first ground row from the top, per column
+    left, right = np.median(top[: _WIDTH // 4]), np.median(top[-_WIDTH // 4 :])
+    # The view spans about 1.3 m of a 4-degree slope at about 500 px per m: the quarters'
+    # far edges are some 30 px apart, the right one higher (a flat floor: 0).
+    assert left - right > 15, (left, right)
