@@ -83,7 +83,10 @@ def _shade_stance(ax: Axes, result: SimResult) -> None:
 
 
 def _pushed(result: SimResult) -> np.ndarray:
-    """Per sample, True where a push acts (``push_force`` finite and non-zero)."""
+    """Per sample, True where a push acts (``push_force`` finite and non-zero); all False
+    for results that log no ``push_force`` (an environment's episode)."""
+    if "push_force" not in result.arrays:
+        return np.zeros(len(result.t), dtype=bool)
     f = np.asarray(result.push_force, dtype=float)
     return np.all(np.isfinite(f), axis=1) & np.any(f != 0.0, axis=1)
 

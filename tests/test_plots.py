@@ -251,3 +251,12 @@ def test_fig6_draws_the_ground_profile() -> None:
     paths = np.concatenate([result.hip[:, 0], result.com[:, 0], result.ankle[:, 0]])
     assert (x.min(), x.max()) == (paths.min(), paths.max())
     assert z.max() > 0.05
+
+
+def test_results_that_log_no_push_force_have_no_push_marks(push_result: SimResult) -> None:
+    unlogged = replace(
+        push_result, arrays={k: v for k, v in push_result.arrays.items() if k != "push_force"}
+    )
+    assert plots.push_intervals(unlogged) == []
+    for fig in plots.paper_figures(unlogged).values():
+        assert all(_push_patches(ax) == [] for ax in fig.axes)

@@ -922,3 +922,15 @@ def test_html_export_of_the_shipped_push_scenario(tmp_path: Path) -> None:
     frames = viz.HopperScene(viz.offline_visualizer(), result).sample_indices(fps)
     np.testing.assert_array_equal(shown, acting[frames])
     assert 1 <= shown.sum() <= math.ceil(0.1 * fps) + 1
+
+
+def test_results_that_log_no_push_force_draw_no_push(push_result: SimResult) -> None:
+    """An environment's episode logs no push_force: nothing to show, even if its record
+    names pushes."""
+    unlogged = replace(
+        push_result, arrays={k: v for k, v in push_result.arrays.items() if k != "push_force"}
+    )
+    assert unlogged.record.pushes and not viz.scene.has_pushes(unlogged)
+    scene = viz.HopperScene(viz.offline_visualizer(), unlogged)
+    assert viz.scene.PUSH_NODE not in scene.poses(len(unlogged) // 2)
+    assert not any(e.label.startswith("push") for e in scene.legend())

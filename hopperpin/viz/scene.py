@@ -145,7 +145,10 @@ def legend_entries(
 
 
 def has_pushes(result: SimResult) -> bool:
-    """True if the run was given pushes, or its ``push_force`` is anywhere non-zero."""
+    """True if the run logs ``push_force`` and was given pushes, or its ``push_force`` is
+    anywhere non-zero. (An environment's episode logs no ``push_force``.)"""
+    if "push_force" not in result.arrays:
+        return False
     if result.record.pushes:
         return True
     force = np.asarray(result.push_force, dtype=float)
