@@ -10,6 +10,7 @@ import pytest
 
 from hopperpin import cli
 from hopperpin.results import SimResult
+from hopperpin.scenarios import get_scenario
 
 FIGURE_STEMS = (
     "fig06_trajectories",
@@ -490,6 +491,23 @@ def test_replay_memory_estimate_is_above_the_measured_cost(drop_run: Path, tmp_p
     n = 10**6
     live = _peak_bytes(lambda: scene.sample_indices(n / span)) / n
     assert 0 < live <= cli.LIVE_FRAME_BYTES, live
+
+
+def test_html_memory_estimate_holds_a_pushed_run(tmp_path: Path) -> None:
+    """A pushed run's replay animates the push arrow too: its frames still fit the estimate."""
+    from hopperpin import viz
+
+    pushes = [{"force": [40.0, -30.0], "start": 0.02, "duration": 0.15}]
+    cfg = get_scenario("paper").with_overrides({"sim.duration": 0.2, "pushes": pushes})
+    result = cfg.run()
+    assert viz.scene.has_pushes(result)
+    span = result.t[-1] - result.t[0]
+    viz.export_html(result, tmp_path / "warm.html", fps=30)
+    low, high = 400, 1600
+    grow = _peak_bytes(lambda: viz.export_html(result, tmp_path / "b.html", fps=high))
+    grow -= _peak_bytes(lambda: viz.export_html(result, tmp_path / "a.html", fps=low))
+    per_frame = grow / ((high - low) * span)
+    assert 0 < per_frame <= cli.HTML_FRAME_BYTES, per_frame
 
 
 def test_check_fits_refuses_what_the_memory_cannot_hold(monkeypatch: pytest.MonkeyPatch) -> None:
