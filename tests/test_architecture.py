@@ -99,8 +99,8 @@ ALLOWED: dict[str, set[str]] = {
     "sweep_plots": {"exceptions", "plots", "sweep"},
     "robustness": {"exceptions", "sweep"},
     "robustness_plots": {"robustness", "sweep"},
-    "plots": {"control", "exceptions", "files", "model", "results", "zmp"},
-    "viz": {"viz", "exceptions", "files", "model", "results", "plots"},
+    "plots": {"control", "exceptions", "files", "model", "results", "terrain", "zmp"},
+    "viz": {"viz", "exceptions", "files", "model", "results", "plots", "terrain"},
     "envs": {
         "envs",
         "config",
@@ -149,8 +149,9 @@ HEAVY_HOME = {"gymnasium": "envs"}
 #: nothing of the HTML export or the live server.
 VIZ_ALLOWED: dict[str, set[str]] = {
     "__init__": {"scene", "html", "server"},
-    "framing": set(),
-    "scene": {"framing"},
+    "framing": {"ground"},
+    "ground": set(),
+    "scene": {"framing", "ground"},
     "html": {"scene"},
     "server": {"scene", "html"},
 }
