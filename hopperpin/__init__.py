@@ -10,8 +10,10 @@ to it. The main entry points:
 * :class:`~hopperpin.sim.Simulator` / :func:`~hopperpin.sim.simulate` ->
   :class:`~hopperpin.results.SimResult`;
 * :class:`~hopperpin.control.hopping.HoppingController` (Section III) and the
-  parameter objects :class:`~hopperpin.params.GroundParams`,
-  :class:`~hopperpin.params.ControllerParams`, :class:`~hopperpin.params.SimParams`;
+  parameter objects :class:`~hopperpin.params.GroundParams` (with the ground's shape,
+  :class:`~hopperpin.params.GroundProfile`), :class:`~hopperpin.params.ControllerParams`,
+  :class:`~hopperpin.params.SimParams`, and the pushes on the body,
+  :class:`~hopperpin.params.Push`;
 * :func:`~hopperpin.scenarios.get_scenario` -> :class:`~hopperpin.scenarios.RunConfig`
   (changed by dotted field name with :meth:`~hopperpin.scenarios.RunConfig.with_overrides`),
   :func:`~hopperpin.config.load_config` (TOML);
@@ -36,7 +38,7 @@ from .exceptions import (
 )
 from .metrics import HopMetrics, hop_metrics
 from .model import COORDINATE_NAMES, HopperModel, default_urdf_path, load_model
-from .params import ControllerParams, GroundParams, SimParams
+from .params import ControllerParams, GroundParams, GroundProfile, Push, SimParams
 from .results import SimResult
 from .scenarios import SCENARIOS, InitialState, RunConfig, check_step_size, get_scenario
 from .sim import Simulator, simulate
@@ -52,6 +54,7 @@ __all__ = [
     "FlightPlan",
     "FrameNotFound",
     "GroundParams",
+    "GroundProfile",
     "HeldTorque",
     "HopMetrics",
     "HopperModel",
@@ -63,6 +66,7 @@ __all__ = [
     "ModelError",
     "ParameterError",
     "Phase",
+    "Push",
     "ResultsFormatError",
     "RunConfig",
     "SimParams",
