@@ -388,13 +388,27 @@ class _Dask(_Executor):
     def results(self, chunks, args):  # type: ignore[no-untyped-def]
         from distributed import as_completed
 
-        futures = {
-            self._client.submit(run_chunk, configs, *args, threads=1, pure=False): runs
-            for runs, configs in chunks
-        }
+        # One chunk in flight per worker thread: a new one is handed out as one finishes,
+        # so the scheduler gives it to the worker that is free (submitted all at once, the
+        # chunks could queue on one worker while another idles).
+        todo = iter(chunks)
+        futures: dict[Any, Any] = {}
+        done = as_completed()
+
+        def submit() -> None:
+            chunk = next(todo, None)
+            if chunk is not None:
+                runs, configs = chunk
+                future = self._client.submit(run_chunk, configs, *args, threads=1, pure=False)
+                futures[future] = runs
+                done.add(future)
+
         try:
-            for future in as_completed(list(futures)):
-                yield futures[future], future.result()
+            for _ in range(self.parallel):
+                submit()
+            for future in done:
+                yield futures.pop(future), future.result()
+                submit()
         finally:
             self._client.cancel(list(futures))
 
@@ -547,6 +561,7 @@ def run_sweep(
                         journal.append(finished)
                     done.update(finished)
                     bar.update(len(runs))
+                bar.refresh()  # the last count drawn, however soon after the last update
             except KeyboardInterrupt:
                 interrupted = True
             finally:
@@ -616,6 +631,9 @@ def _count(rows: Sequence[dict[str, Any]]) -> dict[str, int]:
 
 class _NoBar:
     def update(self, n: int) -> None:
+        pass
+
+    def refresh(self) -> None:
         pass
 
     def close(self) -> None:

@@ -32,7 +32,10 @@ Hopper::Hopper(const Robot* r, const GroundParams& ground, std::shared_ptr<const
       push_specs(std::move(push_list)),
       pushes(push_specs),
       controller(std::move(c)),
-      settings(s) {}
+      settings(s),
+      chain(std::make_unique<ChainCache>()) {
+  if (auto* hc = std::get_if<HoppingController>(&controller)) hc->set_chain_cache(chain.get());
+}
 
 void Hopper::reset(const double q0[6], const double v0[6], double start, pinocchio::Data& data) {
   state = StepState{};
@@ -111,7 +114,7 @@ void Hopper::set_state(const SavedState& saved, pinocchio::Data& data) {
 
 bool Hopper::observe(const double* prev_t, const StepState* prev) {
   const double theta = hops.observe(t, state.q, state.v, state.a, state.tau, state.forces,
-                                    control.phase);
+                                    control.phase, chain->at(*robot, state.q, state.v));
   if (std::isnan(theta) || prev == nullptr) return false;
   SavedState apex;
   const double t_prev = *prev_t;
@@ -263,13 +266,10 @@ void Hopper::set_stop(int status, int cause, std::initializer_list<double> value
   std::copy(values.begin(), values.end(), stop.values);
 }
 
-double Hopper::hip_height() const {
-  const double psi1 = state.q[2] + state.q[3];
-  const double psi2 = psi1 + state.q[4];
-  const Point2 k = rotate(robot->knee_offset, std::cos(psi1), std::sin(psi1));
-  const Point2 h = rotate(robot->hip_offset, std::cos(psi2), std::sin(psi2));
-  // Above the ground beneath the hip (reference.py).
-  return state.q[1] + (k.z + h.z) - terrain->height(state.q[0] + (k.x + h.x));
+double Hopper::hip_height() {
+  // z + the leg's vertical extent, above the ground beneath the hip (reference.py).
+  const ChainState& s = chain->at(*robot, state.q, state.v);
+  return state.q[1] + s.leg.z - terrain->height(state.q[0] + s.leg.x);
 }
 
 double Hopper::body_tilt() const {

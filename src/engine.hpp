@@ -145,7 +145,7 @@ class Hopper {
   void set_state(const SavedState& s, pinocchio::Data& data);
   std::vector<double> memory() const;
 
-  double hip_height() const;
+  double hip_height();
   double body_tilt() const;
 
   const Robot* robot;
@@ -155,6 +155,7 @@ class Hopper {
   PushSchedule pushes;
   Controller controller;
   Settings settings;
+  std::unique_ptr<ChainCache> chain;  // the chain at the current state, shared (kinematics.hpp)
   StepState state;
   ControlOutput control;
   double t0 = 0.0;

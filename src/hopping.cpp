@@ -44,7 +44,7 @@ void HoppingController::reset(double t, const double* q, const double* v) {
   m.foothold_z = 0.0;
   if (p_.heights_from_foothold) {
     // Until the first touchdown: the ground below the lower sole at the start.
-    s_.update(*r_, q, v, terrain_);
+    s_.update(*r_, q, v, terrain_, chain_);
     const int lower = s_.sole_heights[0] <= s_.sole_heights[1] ? 0 : 1;
     m.foothold_z = s_.sole_z[lower] - s_.sole_heights[lower];
   }
@@ -78,7 +78,7 @@ void HoppingController::on_touchdown(double t, const double* q) {
 
 void HoppingController::start_flight(double t, const double* q, const double* v) {
   HoppingMemory& m = memory;
-  s_.update(*r_, q, v, terrain_);
+  s_.update(*r_, q, v, terrain_, chain_);
   m.flight_start = t;
   m.angle0 = std::atan2(s_.leg[0], s_.leg[1]);
   m.length0 = length(s_.leg[0], s_.leg[1]);
@@ -287,14 +287,14 @@ double HoppingController::current_event_value() const {
 }
 
 double HoppingController::event_value(const double* q, const double* v) {
-  s_.update(*r_, q, v, terrain_);
+  s_.update(*r_, q, v, terrain_, chain_);
   return current_event_value();
 }
 
 void HoppingController::compute(double t, const double* q, const double* v,
                                 pinocchio::Data& data, ControlOutput& out) {
   HoppingMemory& m = memory;
-  s_.update(*r_, q, v, terrain_);
+  s_.update(*r_, q, v, terrain_, chain_);
   if (m.phase == kFlight) {
     if (!m.armed && std::min(s_.sole_heights[0], s_.sole_heights[1]) > plan_.rearm_height) {
       m.armed = true;

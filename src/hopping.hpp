@@ -139,6 +139,8 @@ class HoppingController {
   ControllerParams& params() { return p_; }
   // The ground the foot switch senses (null: flat, z = 0).
   void set_terrain(const Terrain* terrain) { terrain_ = terrain; }
+  // The hopper's chain at its last state, shared with the hop record (null: none).
+  void set_chain_cache(ChainCache* cache) { chain_ = cache; }
   // New gains and plan from now on; the memory is kept.
   void set_params(const ControllerParams& p, const FlightPlan& plan) {
     p_ = p;
@@ -163,6 +165,7 @@ class HoppingController {
 
   const Robot* r_;
   const Terrain* terrain_ = nullptr;
+  ChainCache* chain_ = nullptr;
   ControllerParams p_;
   FlightPlan plan_;
   LegSensor s_;

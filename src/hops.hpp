@@ -57,10 +57,10 @@ class HopRecorder {
 
   // One step's end; returns the fraction of the step at which the flight's apex
   // fell if it was passed in this step, NaN otherwise.
+  // s: the chain at (q, v) (evaluate_chain).
   double observe(double t, const double* q, const double* v, const double* a, const double* tau,
-                 const double* forces, int phase) {
+                 const double* forces, int phase, const ChainState& s) {
     const double nan = std::numeric_limits<double>::quiet_NaN();
-    const ChainState s = evaluate_chain(*r_, q, v, false);
     const double x = q[0], z = q[1];
     const double hip_x = x + s.leg.x, hip_z = z + s.leg.z;
     const double hip_vx = s.hip_velocity.x, hip_vz = s.hip_velocity.z;

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstring>
 
 #include "robot.hpp"
 #include "terrain.hpp"
@@ -77,6 +78,26 @@ inline ChainState evaluate_chain(const Robot& r, const double* q, const double* 
   return s;
 }
 
+// The chain at the last state it was asked for, kept for the next asker at that state
+// (the controller's sensor, the hop record and the fall check all read the state at a
+// step's end): the same values, computed once. Bit for bit: -0.0 is not 0.0 here.
+struct ChainCache {
+  const ChainState& at(const Robot& r, const double* q, const double* v) {
+    if (!valid_ || std::memcmp(q, q_, sizeof q_) != 0 || std::memcmp(v, v_, sizeof v_) != 0) {
+      std::copy(q, q + 6, q_);
+      std::copy(v, v + 6, v_);
+      s_ = evaluate_chain(r, q, v, true);
+      valid_ = true;
+    }
+    return s_;
+  }
+
+ private:
+  double q_[6] = {0.0}, v_[6] = {0.0};
+  ChainState s_;
+  bool valid_ = false;
+};
+
 // hopperpin.control.kinematics.hip_acceleration.
 inline Point2 hip_acceleration(const ChainState& s, const double* a) {
   const double psi1d = s.psi1d, psi2d = s.psi2d;
@@ -97,9 +118,21 @@ struct LegSensor {
   double com_velocity[2] = {0.0, 0.0};
 
   // terrain: the ground the foot switch senses (sole heights are the soles'
-  // signed distances to it); null: flat, z = 0.
-  void update(const Robot& r, const double* q, const double* v, const Terrain* terrain) {
-    const ChainState s = evaluate_chain(r, q, v, true);
+  // signed distances to it); null: flat, z = 0. A second update at the same state
+  // (the event value at a step's end, then the controller at the next step's
+  // start) finds everything already there.
+  void update(const Robot& r, const double* q, const double* v, const Terrain* terrain,
+              ChainCache* cache = nullptr) {
+    // Bit for bit: -0.0 is not 0.0 here.
+    if (valid_ && terrain == terrain_ && std::memcmp(q, q_, sizeof q_) == 0 &&
+        std::memcmp(v, v_, sizeof v_) == 0) {
+      return;
+    }
+    std::copy(q, q + 6, q_);
+    std::copy(v, v + 6, v_);
+    terrain_ = terrain;
+    valid_ = true;
+    const ChainState& s = cache != nullptr ? cache->at(r, q, v) : evaluate_chain(r, q, v, true);
     leg[0] = s.leg.x;
     leg[1] = s.leg.z;
     hip_velocity[0] = s.hip_velocity.x;
@@ -119,6 +152,11 @@ struct LegSensor {
     com_velocity[0] = s.com_velocity.x;
     com_velocity[1] = s.com_velocity.z;
   }
+
+ private:
+  double q_[6] = {0.0}, v_[6] = {0.0};  // the state of the last update
+  const Terrain* terrain_ = nullptr;
+  bool valid_ = false;
 };
 
 // Absolute shank and thigh angles that put the hip at (dx, dz) from the ankle.
