@@ -14,7 +14,7 @@ from __future__ import annotations
 import numpy as np
 
 from .control.base import Phase
-from .control.kinematics import Chain, hip_acceleration
+from .control.kinematics import Chain, ChainState, hip_acceleration
 from .model import HopperModel
 from .params import GroundParams
 from .zmp import center_of_pressure, point_mass_zmp
@@ -31,15 +31,7 @@ def add_derived_channels(
     hip_a = np.column_stack(hip_acceleration(s, a.T))
     hip = np.column_stack((x + s.leg[0], z + s.leg[1]))
     points = np.stack([np.column_stack((x + px, z + pz)) for px, pz in s.soles], axis=1)
-    # Energies, eqs. (14)-(15): each link's translation and rotation; V = M g z_com.
-    masses = [m for m, _ in hopper.link_centres()]
-    inertias = hopper.link_rotational_inertias()
-    kinetic = np.zeros(len(q))
-    for m, inertia, (cvx, cvz), w in zip(
-        masses, inertias, s.centre_velocities, s.rates, strict=True
-    ):
-        ux, uz = xd + cvx, zd + cvz
-        kinetic += 0.5 * m * (ux * ux + uz * uz) + 0.5 * inertia * w * w
+    kinetic = _kinetic_energy(hopper, s, xd, zd)
     g = arrays["ground"]
     arrays["hip"] = hip
     arrays["hip_velocity"] = np.column_stack(s.hip_velocity)
@@ -57,3 +49,29 @@ def add_derived_channels(
     stance = arrays["phase"] != Phase.FLIGHT
     arrays["zmp_point_mass"] = point_mass_zmp(hip, hip_a, hopper.gravity, mask=stance)
     arrays["contact_points"] = points
+
+
+def _kinetic_energy(
+    hopper: HopperModel, s: ChainState, xd: np.ndarray, zd: np.ndarray
+) -> np.ndarray:
+    """Eqs. (14)-(15)'s kinetic energy: each link's translation and rotation [J]."""
+    masses = [m for m, _ in hopper.link_centres()]
+    inertias = hopper.link_rotational_inertias()
+    kinetic = np.zeros(len(xd))
+    for m, inertia, (cvx, cvz), w in zip(
+        masses, inertias, s.centre_velocities, s.rates, strict=True
+    ):
+        ux, uz = xd + cvx, zd + cvz
+        kinetic += 0.5 * m * (ux * ux + uz * uz) + 0.5 * inertia * w * w
+    return kinetic
+
+
+def mechanical_energy(hopper: HopperModel, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+    """The robot's kinetic plus potential energy (eqs. (14)-(15); V = M g z_com) [J].
+
+    Args:
+        q, v: Configurations and velocities, shape (n, 6).
+    """
+    s = Chain(hopper).evaluate(q.T, v.T, np.cos, np.sin)
+    kinetic = _kinetic_energy(hopper, s, v[:, 0], v[:, 1])
+    return kinetic + hopper.total_mass * hopper.gravity * s.com[1]

@@ -44,7 +44,7 @@ if TYPE_CHECKING:  # pragma: no cover
 TRAJECTORY_COLORS = {"hip": "#1f77b4", "com": "#000000", "ankle": "#2ca02c"}
 #: Fig. 6's label of each trajectory.
 TRAJECTORY_LABELS = {"hip": "hip", "com": "CoM", "ankle": "ankle"}
-#: Colour of the pushes: their windows in the figures, their arrow in the 3-D view.
+#: The pushes' colour, for their windows in the figures and their arrow in the 3-D view.
 PUSH_COLOR = "#c51b7d"
 
 _TIME_FIGSIZE = (8.5, 3.6)

@@ -17,7 +17,12 @@ Both engines follow the same rules, which the tests check sample by sample:
   beyond the energy the ground holds (by more than :data:`ENERGY_SLACK`, i.e. energy the
   contact law created, which only a numerical instability does), stops it as
   ``diverged``; a hip below ``SimParams.fall_hip_height`` above the ground beneath it,
-  or a body pitch beyond ``SimParams.fall_body_tilt``, stops it as ``fell``.
+  or a body pitch beyond ``SimParams.fall_body_tilt``, stops it as ``fell``;
+* a fall is audited once, when the result is made: if the robot's energy grew by more
+  than the actuators, the ground and the pushes did on it (by more than
+  :data:`LEDGER_SLACK` of the energy that went round), the step made the energy, and the
+  run is reported as ``diverged`` (:func:`audit_fall`). A real fall closes the ledger:
+  within 0.5 J at the default step, for every integrator.
 """
 
 from __future__ import annotations
@@ -32,7 +37,7 @@ import numpy as np
 
 from .control.base import Controller
 from .control.hopping import HoppingController
-from .derived import add_derived_channels
+from .derived import add_derived_channels, mechanical_energy
 from .exceptions import ParameterError
 from .model import HopperModel
 from .params import GroundParams, Push, SimParams
@@ -44,6 +49,12 @@ BLOWUP_SPEED = 1.0e3
 #: Contact work on the robot beyond the ground's stored energy, by more than this [J], is
 #: energy the discrete contact law created: a numerical instability.
 ENERGY_SLACK = 1.0
+
+#: Energy the robot gained beyond the work done on it, as a fraction of its initial energy
+#: plus the actuators' and pushes' work, above which a fall is a divergence (with at least
+#: :data:`ENERGY_SLACK`). Real falls close the ledger to 1e-2 of that; a step beyond the
+#: contact's stability limit misses it by several times that.
+LEDGER_SLACK = 0.1
 
 #: A controller's event inside a step is located to this fraction of the step (the Illinois
 #: variant of regula falsi; at most ``EVENT_ITERATIONS`` trial steps).
@@ -89,6 +100,8 @@ class Cause(IntEnum):
     INTERRUPT = 8
     CONTROLLER_ERROR = 9
     APEX = 10
+    #: A fall whose energy ledger does not close (Python only: :func:`audit_fall`).
+    LEDGER = 11
 
 
 @dataclass(frozen=True)
@@ -209,6 +222,12 @@ def stop_message(stop: Stop, sim: SimParams) -> str:
             f"net work on the robot and holds {v[1]:.3g} J; dt = {sim.dt:g} s is too large "
             "for the ground (the step is unstable)"
         )
+    if c is Cause.LEDGER:
+        return (
+            f"the step created energy by {_when(stop)}: the robot gained {v[0]:.3g} J more "
+            f"than was done on it (hip height {v[1]:.3g} m, body pitch {v[2]:.3f} rad); "
+            f"dt = {sim.dt:g} s is too large for the ground (the step is unstable)"
+        )
     if c is Cause.NON_FINITE_TORQUE:
         what = f"the controller returned torques {list(v[:3])}"
     elif c is Cause.NON_FINITE_FORCE:
@@ -218,6 +237,24 @@ def stop_message(stop: Stop, sim: SimParams) -> str:
     else:
         what = "the state overflowed"
     return f"the step from {_when(stop)} made the state non-finite: {what}"
+
+
+def audit_fall(hopper: HopperModel, arrays: dict[str, np.ndarray], stop: Stop) -> Stop:
+    """``stop``, or a ``diverged`` stop if it is a fall whose energy ledger does not close.
+
+    The robot's kinetic plus potential energy from the first to the last sample against
+    the work of the actuators, the ground and the pushes over the same samples.
+    """
+    if stop.status != "fell":
+        return stop
+    q, v = arrays["q"][[0, -1]], arrays["v"][[0, -1]]
+    energy = mechanical_energy(hopper, q, v)
+    work = [arrays[name][[0, -1]] for name in ("actuator_work", "contact_work", "push_work")]
+    gained = float(energy[1] - energy[0]) - sum(float(w[1] - w[0]) for w in work)
+    scale = abs(float(energy[0])) + sum(abs(float(w[1] - w[0])) for w in work[::2])
+    if gained <= max(ENERGY_SLACK, LEDGER_SLACK * scale):
+        return stop
+    return Stop("diverged", Cause.LEDGER, stop.step, stop.t, (gained, *stop.values[:2]))
 
 
 def events_array(times: list[float], points: list[int], kinds: list[int]) -> np.ndarray:
@@ -301,6 +338,7 @@ def make_result(
         flight_plan=controller.plan if hopping else None,
         **(info or {}),
     )
+    stop = audit_fall(hopper, arrays, stop)
     if derived:
         add_derived_channels(hopper, arrays, ground)
     return SimResult(

@@ -23,7 +23,7 @@ if TYPE_CHECKING:  # pragma: no cover
 
     from .sweep import SweepResult
 
-#: The sweeps the figure reads, by key: (swept size, grouping field).
+#: For each sweep the figure reads, by key, the swept size and the grouping field.
 PANELS: dict[str, tuple[str, str | None]] = {
     "push": ("pushes[0].force[0]", "pushes[0].phase"),
     "steps": ("ground.profile.steps[0][1]", "controller.desired_speed"),

@@ -546,6 +546,12 @@ def _override_error(field: str, value: Any, reason: str, source: str | None) -> 
 MAX_DT_OMEGA = 0.5
 #: Largest dt * D / m accepted without a warning (ground damping rate).
 MAX_DT_DAMPING_RATE = 1.0
+#: Largest dt * (K_d + D_n (d_heel^2 + d_toe^2)) / I_foot accepted, by integrator: the foot
+#: pitching about the ankle against the ankle's damping and the ground's dampers (the
+#: stance's fastest mode, docs/convergence.md). Measured on the drop-and-bounce, where the
+#: foot starts to chatter: 1.6 to 1.75 for semi-implicit Euler, 1.03 to 1.25 for the
+#: midpoint step (K_d = 4 to 10); the linearly implicit step treats both dampings implicitly.
+MAX_DT_FOOT_PITCH = {"semi_implicit_euler": 1.6, "midpoint": 1.15}
 
 
 def step_size_warning(cfg: RunConfig, hopper: HopperModel | None = None) -> str | None:
@@ -584,6 +590,23 @@ def step_size_warning(cfg: RunConfig, hopper: HopperModel | None = None) -> str 
                     f"> {MAX_DT_DAMPING_RATE}",
                 )
             )
+    limit = MAX_DT_FOOT_PITCH[cfg.sim.integrator]
+    (foot_mass, (cx, cz)), foot_inertia = (
+        hopper.link_centres()[0],
+        hopper.link_rotational_inertias()[0],
+    )
+    inertia = foot_inertia + foot_mass * (cx * cx + cz * cz)
+    levers = float((hopper.contact_points_in_foot()[:, 0] ** 2).sum())
+    pitch_rate = (cfg.controller.flight_kd + g.normal_damping * levers) / inertia
+    if dt * pitch_rate > limit:
+        problems.append(
+            (
+                limit / pitch_rate,
+                f"foot pitch mode: dt * (K_d + D_n (d_heel^2 + d_toe^2)) / I_foot = "
+                f"{dt * pitch_rate:.3g} > {limit} "
+                f"(the {cfg.sim.integrator} step's stability limit)",
+            )
+        )
     if not problems:
         return None
     advice = min(p[0] for p in problems)
@@ -608,7 +631,11 @@ def check_step_size(
     of frequency omega = sqrt(K / m_foot) and damping rate D / m_foot, in the
     normal (K_n, D_n) and the tangential (K_t, D_t) direction. Semi-implicit
     Euler is stable for dt * omega < 2; for accuracy the rule is
-    dt * omega <= 0.5 and dt * D / m_foot <= 1. The linearly implicit
+    dt * omega <= 0.5 and dt * D / m_foot <= 1. The stance's fastest mode is the
+    foot pitching about the ankle (inertia I_foot about it) against the ankle's
+    damping K_d (``controller.flight_kd``) and the ground dampers at the heel and
+    toe: its rate (K_d + D_n (d_heel^2 + d_toe^2)) / I_foot times dt must stay
+    under :data:`MAX_DT_FOOT_PITCH` of the integrator. The linearly implicit
     integrator treats these modes implicitly, so no warning is given for it.
 
     Args:

@@ -14,7 +14,14 @@ import hopperpin.config
 from hopperpin import ConfigError, ParameterError, StiffnessWarning, default_urdf_path
 from hopperpin.config import dump_config, load_config
 from hopperpin.params import ControllerParams, FlightPlan, GroundParams, SimParams
-from hopperpin.scenarios import SCENARIOS, InitialState, RunConfig, check_step_size, get_scenario
+from hopperpin.scenarios import (
+    SCENARIOS,
+    InitialState,
+    RunConfig,
+    check_step_size,
+    get_scenario,
+    step_size_warning,
+)
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
@@ -394,3 +401,21 @@ def test_config_rejects_values_above_a_fields_maximum(tmp_path: Path, text: str,
     err = load_error(write(tmp_path, text))
     assert err.field == field
     assert "must be <=" in str(err)
+
+
+@pytest.mark.parametrize(("dt", "warned"), [(1.0e-4, False), (1.25e-4, True)])
+def test_foot_pitch_warning_marks_where_the_foot_starts_to_chatter(dt: float, warned: bool) -> None:
+    """The drop with the ankle damped at K_d = 10, on the midpoint step: at 1e-4 s it lands
+    and rests with the events of a step 4 times finer, unwarned; at 1.25e-4 s the foot pitch
+    mode is unstable and the foot chatters, and the warning names that mode (it starts at
+    1.06e-4 s, inside the measured limit of 1.1e-4 to 1.25e-4 s)."""
+    base = get_scenario("drop").with_overrides({"controller.flight_kd": 10.0, "sim.duration": 1.0})
+    fine = base.with_overrides({"sim.dt": 2.5e-5, "sim.control_period": 2.5e-5}).run()
+    cfg = base.with_overrides({"sim.dt": dt, "sim.control_period": dt})
+    message = step_size_warning(cfg)
+    assert (message is not None) == warned
+    if warned:
+        assert "foot pitch mode" in message
+    run = cfg.run()
+    chatters = len(run.events) > 10 * len(fine.events)
+    assert chatters == warned, (len(run.events), len(fine.events))

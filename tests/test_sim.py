@@ -692,3 +692,22 @@ def test_simulator_rejects_bad_initial_state(hopper: HopperModel) -> None:
         sim.reset(np.array([0.0, np.nan, 0, 0, 0, 0]))
     with pytest.raises(ValueError, match="shape"):
         sim.reset(np.zeros(5))
+
+
+def test_a_fall_the_step_made_is_reported_as_a_divergence() -> None:
+    """A step of 1 s throws the robot 9 m up and over in one step: the fall check sees a
+    tilted body, but the robot gained 1.4 kJ more than anything did on it, so the run is
+    ``diverged``; a real fall (a 2 kN push) closes the energy ledger and stays ``fell``."""
+    from hopperpin.recording import ENERGY_SLACK
+    from hopperpin.scenarios import get_scenario
+
+    big_step = {"sim.dt": 1.0, "sim.control_period": 1.0, "sim.duration": 2.0}
+    with pytest.warns(UserWarning, match="too large"):
+        thrown = get_scenario("paper").with_overrides(big_step).run()
+    assert thrown.status == "diverged", thrown.message
+    assert "the step created energy" in thrown.message
+    pushed = get_scenario("push").with_overrides({"pushes[0].force[0]": -2000.0}).run()
+    assert pushed.status == "fell", pushed.message
+    energy = pushed.kinetic_energy + pushed.potential_energy
+    work = pushed.actuator_work + pushed.contact_work + pushed.push_work
+    assert abs((energy[-1] - energy[0]) - (work[-1] - work[0])) < 0.5 * ENERGY_SLACK

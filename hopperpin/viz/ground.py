@@ -36,18 +36,15 @@ MAX_TICKS = 400
 
 
 class GroundMesh(NamedTuple):
-    """A triangle mesh of the ground's solid.
+    """A triangle mesh of the ground's solid."""
 
-    Attributes:
-        vertices: Vertex positions, shape (m, 3) [m].
-        faces: Triangles as vertex indices, shape (k, 3), counter-clockwise seen from
-            outside (the normal points out of the solid).
-        walkable: Per vertex, True on the top's sloped segments, False on its vertical
-            faces and on the sides, ends and bottom, shape (m,).
-    """
-
+    #: Vertex positions, shape (m, 3) [m].
     vertices: np.ndarray
+    #: Triangles as vertex indices, shape (k, 3), counter-clockwise seen from outside (the
+    #: normal points out of the solid).
     faces: np.ndarray
+    #: Per vertex, True on the top's sloped segments, False on its vertical faces and on the
+    #: sides, ends and bottom, shape (m,).
     walkable: np.ndarray
 
 
