@@ -100,7 +100,7 @@ class Cause(IntEnum):
     INTERRUPT = 8
     CONTROLLER_ERROR = 9
     APEX = 10
-    #: A fall whose energy ledger does not close (Python only: :func:`audit_fall`).
+    #: A fall whose energy ledger does not close, found by :func:`audit_fall` in Python.
     LEDGER = 11
 
 

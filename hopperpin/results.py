@@ -9,17 +9,17 @@ anything else.
 
 Samples. Every channel's first axis is the sample: sample 0 is the initial
 state at t[0] = t0; sample k is the state after ``k * log_every`` physics steps
-(semi-implicit Euler, :mod:`hopperpin.sim`). The forces, torques, accelerations
-and contact modes of a sample are those held over the physics step that *ends*
-at t[k] (they were computed from the state at its start, t[k] - dt); at sample
-0, where no step has been taken, they are zero (``tau`` holds the controller's
-output at t0). The cumulative channels (``contact_impulse``, ``actuator_work``,
-``contact_work``) sum over every physics step, logged or not. Hence, with
-``log_every = 1``, ``contact_impulse[k] = sum_{j<=k} dt * contact_force[j]`` and
-the robot's linear momentum obeys ``m (vcom[k] - vcom[k-1]) = dt (sum of
-contact_force[k] + m g)`` up to the scheme's O(dt^2) per step, O(dt) accumulated
-(at leading order dt [(Adot v)(t) - (Adot v)(0)], the drift of the centroidal
-map; see tests/test_sim.py).
+(by the run's ``SimParams.integrator``, :mod:`hopperpin.integrators`). The forces,
+torques, accelerations and contact modes of a sample are those held over the physics
+step that *ends* at t[k] (computed within it: at its mid-step state for the midpoint
+scheme, at its start for semi-implicit Euler); at sample 0, where no step has been
+taken, they are zero (``tau`` holds the controller's output at t0). The cumulative
+channels (``contact_impulse``, ``actuator_work``, ``contact_work``, ``push_work``) sum
+over every physics step, logged or not. Hence, with ``log_every = 1``,
+``contact_impulse[k] = sum_{j<=k} dt * contact_force[j]``, and the robot's linear
+momentum change over any span equals the logged contact and push impulses plus
+``m g`` times the span, up to the scheme's error (tests/test_sim.py,
+tests/test_terrain.py).
 """
 
 from __future__ import annotations

@@ -546,11 +546,12 @@ def _override_error(field: str, value: Any, reason: str, source: str | None) -> 
 MAX_DT_OMEGA = 0.5
 #: Largest dt * D / m accepted without a warning (ground damping rate).
 MAX_DT_DAMPING_RATE = 1.0
-#: Largest dt * (K_d + D_n (d_heel^2 + d_toe^2)) / I_foot accepted, by integrator: the foot
-#: pitching about the ankle against the ankle's damping and the ground's dampers (the
-#: stance's fastest mode, docs/convergence.md). Measured on the drop-and-bounce, where the
-#: foot starts to chatter: 1.6 to 1.75 for semi-implicit Euler, 1.03 to 1.25 for the
-#: midpoint step (K_d = 4 to 10); the linearly implicit step treats both dampings implicitly.
+#: The largest foot pitch rate times the step accepted, by integrator. The rate is
+#: (K_d + D_n (d_heel^2 + d_toe^2)) / I_foot, the foot pitching about the ankle against the
+#: ankle's damping and the ground's dampers, the stance's fastest mode
+#: (docs/convergence.md). Measured on the drop-and-bounce where the foot starts to chatter,
+#: 1.6 to 1.75 for semi-implicit Euler and 1.03 to 1.25 for the midpoint step (K_d = 4 to
+#: 10); the linearly implicit step treats both dampings implicitly.
 MAX_DT_FOOT_PITCH = {"semi_implicit_euler": 1.6, "midpoint": 1.15}
 
 
