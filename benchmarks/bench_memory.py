@@ -98,12 +98,21 @@ def child(duration: float, log_every: int) -> dict[str, Any]:
     )
     rss_before = _status_kib("VmRSS")
     data_before = _status_kib("VmData")
-    trace: list[tuple[float, int, int]] = []
+    # The trace is preallocated too: a list growing by a tuple per callback (about 150 B
+    # each, 20 a second) would be heap growth of the measurement's own.
+    trace_rows = np.zeros((int(duration / 0.01) + 100, 3))
+    count = [0]
 
     def progress(fraction: float) -> None:
-        trace.append((fraction, _status_kib("VmRSS"), _status_kib("VmData")))
+        k = count[0]
+        if k < len(trace_rows):
+            trace_rows[k, 0] = fraction
+            trace_rows[k, 1] = _status_kib("VmRSS")
+            trace_rows[k, 2] = _status_kib("VmData")
+            count[0] = k + 1
 
     res = cfg.run(hopper, progress=progress)
+    trace = [(float(f), int(r), int(d)) for f, r, d in trace_rows[: count[0]]]
     peak_kib = _status_kib("VmHWM") or resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     samples = len(res.arrays["t"])
     logged_bytes = int(sum(a.nbytes for a in res.arrays.values()))

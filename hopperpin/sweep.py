@@ -393,7 +393,8 @@ class _Dask(_Executor):
         # chunks could queue on one worker while another idles).
         todo = iter(chunks)
         futures: dict[Any, Any] = {}
-        done = as_completed()
+        # This client's loop: the default client (another one the caller opened) would be used.
+        done = as_completed(loop=self._client.loop)
 
         def submit() -> None:
             chunk = next(todo, None)

@@ -397,6 +397,24 @@ def test_run_outcome_is_said_once(tmp_path: Path, capsys: pytest.CaptureFixture[
     assert "saved in" in lines[0]
 
 
+def test_a_step_of_a_second_is_a_divergence_not_a_fall(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    """``--dt 1`` throws the robot 9 m up in one step: said once, as diverged, with the step
+    named, after the step-size warning as one plain line."""
+    args = ["--scenario", "paper", "--duration", "2", "--dt", "1", "--set", "sim.control_period=1"]
+    code = cli.main(
+        ["simulate", *args, "--out", str(tmp_path / "o"), "--no-figures", "--no-animation"]
+    )
+    err = capsys.readouterr().err
+    assert code == 1
+    assert "fell" not in err
+    (line,) = [line for line in err.splitlines() if "diverged" in line]
+    assert "the step created energy" in line and "dt = 1 s" in line
+    (warning,) = [line for line in err.splitlines() if "warning" in line]
+    assert warning.startswith("hopperpin: warning: sim.dt = 1.0 s is too large")
+
+
 @pytest.mark.parametrize(
     ("status", "message", "line"),
     [

@@ -366,7 +366,10 @@ def test_dask_cluster_on_localhost_gives_the_same_table_byte_for_byte(
         silence_logs=logging.ERROR,
     ) as cluster:
         assert len(cluster.workers) == 2
-        again = run_sweep(result.spec, out=folder / "dask", scheduler=cluster.scheduler_address)
+        # A client of the caller's own already open (as in a notebook): the sweep's client
+        # must wait on its own loop, not on this default client's.
+        with distributed.Client(cluster.scheduler_address):
+            again = run_sweep(result.spec, out=folder / "dask", scheduler=cluster.scheduler_address)
     assert again.success and "Dask scheduler tcp://127.0.0.1" in again.executor
     assert "(2 worker threads)" in again.executor
     assert (folder / "dask" / TABLE_NAME).read_bytes() == (
