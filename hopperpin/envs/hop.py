@@ -40,6 +40,7 @@ from ..params import ControllerParams
 from . import options
 from .options import refuse
 from .render import EpisodeRecorder, FrameRenderer, LiveView
+from .single import EpisodeReplay, info_row, recorded_episode
 
 #: The parameters a step adjusts by default and their half-ranges, xdot_d +- 1 m/s,
 #: k_xdot +- 0.08 s, K_s2 +- 4000 N/m (the paper's 1 m/s, 0.08 s and 8000 N/m at the
@@ -354,7 +355,7 @@ class HopBatch:
         return self._collect(everyone, set(restart), self._advance(everyone))
 
 
-class HopperPinHopEnv(gym.Env):
+class HopperPinHopEnv(EpisodeReplay, gym.Env):
     """The paper's hopping controller, a hop per step: Gymnasium's ``HopperPinHop-v0``.
 
     Spaces:
@@ -434,14 +435,14 @@ class HopperPinHopEnv(gym.Env):
             self._live.restart()
         if self.render_mode == "human":
             self.render()
-        return obs[0], _row(info, 0)
+        return obs[0], info_row(info, 0)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Set the controller's parameters and run one hop, to the next apex."""
         obs, reward, terminated, info = self.core.step(np.asarray(action).reshape(1, -1))
         if self.render_mode == "human":
             self.render()
-        return obs[0], float(reward[0]), bool(terminated[0]), False, _row(info, 0)
+        return obs[0], float(reward[0]), bool(terminated[0]), False, info_row(info, 0)
 
     def render(self) -> np.ndarray | None:
         """The frame now (``rgb_array``), or the last hop played live (``human``)."""
@@ -460,31 +461,4 @@ class HopperPinHopEnv(gym.Env):
     def episode_result(self) -> Any:
         """The episode so far as a :class:`~hopperpin.results.SimResult`, sampled every
         :data:`RECORD_PERIOD` (with ``record_episode=True`` or ``render_mode="human"``)."""
-        return _episode(self.core.recorders[0])
-
-    def export_html(self, path: Any) -> Any:
-        """Write the episode so far as hopperpin's HTML replay; the path written."""
-        from ..viz import export_html
-
-        return export_html(self.episode_result(), path, self.core.hopper)
-
-    def close(self) -> None:
-        """Stop the live viewer, if it was started."""
-        if self._live is not None:
-            self._live.close()
-            self._live = None
-
-
-def _row(info: dict[str, np.ndarray], i: int) -> dict[str, Any]:
-    return {k: (v[i] if v.dtype == object else float(v[i])) for k, v in info.items()}
-
-
-def _episode(recorder: EpisodeRecorder | None) -> Any:
-    if recorder is None:
-        raise refuse(
-            "record_episode",
-            False,
-            "the episode was not recorded: make the environment with record_episode=True "
-            "(or render_mode='human')",
-        )
-    return recorder.result()
+        return recorded_episode(self.core.recorders[0])

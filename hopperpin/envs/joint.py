@@ -33,6 +33,7 @@ from ..model import ACTUATED_JOINTS
 from . import options
 from .options import refuse
 from .render import EpisodeRecorder, FrameRenderer, LiveView
+from .single import EpisodeReplay, info_row, recorded_episode
 
 #: The engine's statuses of a hopper that has stopped for good.
 ENDED = ("fell", "diverged")
@@ -309,7 +310,7 @@ class JointBatch:
         return obs, reward, terminated, info
 
 
-class HopperPinEnv(gym.Env):
+class HopperPinEnv(EpisodeReplay, gym.Env):
     """The paper's hopper, joint by joint: Gymnasium's ``HopperPin-v0``.
 
     Spaces:
@@ -380,7 +381,7 @@ class HopperPinEnv(gym.Env):
             self._live.restart()
         if self.render_mode == "human":
             self.render()
-        return obs[0], _row(info, 0)
+        return obs[0], info_row(info, 0)
 
     def step(self, action: Any) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         """Hold the action's torques for ``frame_skip`` physics steps."""
@@ -389,7 +390,7 @@ class HopperPinEnv(gym.Env):
             self._recorder.sample()
         if self.render_mode == "human":
             self.render()
-        return obs[0], float(reward[0]), bool(terminated[0]), False, _row(info, 0)
+        return obs[0], float(reward[0]), bool(terminated[0]), False, info_row(info, 0)
 
     def render(self) -> np.ndarray | None:
         """The frame now (``rgb_array``), or the episode so far shown live (``human``)."""
@@ -407,32 +408,4 @@ class HopperPinEnv(gym.Env):
     def episode_result(self) -> Any:
         """The episode so far as a :class:`~hopperpin.results.SimResult`, one sample per
         step (with ``record_episode=True`` or ``render_mode="human"``)."""
-        return _episode(self._recorder)
-
-    def export_html(self, path: Any) -> Any:
-        """Write the episode so far as hopperpin's HTML replay; the path written."""
-        from ..viz import export_html
-
-        return export_html(self.episode_result(), path, self.core.hopper)
-
-    def close(self) -> None:
-        """Stop the live viewer, if it was started."""
-        if self._live is not None:
-            self._live.close()
-            self._live = None
-
-
-def _row(info: dict[str, np.ndarray], i: int) -> dict[str, Any]:
-    """One hopper's info: floats (and the status string)."""
-    return {k: (v[i] if v.dtype == object else float(v[i])) for k, v in info.items()}
-
-
-def _episode(recorder: EpisodeRecorder | None) -> Any:
-    if recorder is None:
-        raise refuse(
-            "record_episode",
-            False,
-            "the episode was not recorded: make the environment with record_episode=True "
-            "(or render_mode='human')",
-        )
-    return recorder.result()
+        return recorded_episode(self._recorder)
