@@ -1,7 +1,7 @@
 """What the two single environments share: one hopper's row of the batch's info, and the
 recorded episode (as a result, as the HTML replay) with the live viewer it may show in.
 
-Each environment keeps its own :meth:`episode_result` (its docstring says how often it
+Each environment keeps its own ``episode_result`` (its docstring says how often it
 samples) and hands the shared part its recorder.
 """
 
