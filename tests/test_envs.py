@@ -21,6 +21,7 @@ import hopperpin.envs  # noqa: E402
 from hopperpin import HeldTorque, ParameterError, get_scenario, load_model, simulate  # noqa: E402
 from hopperpin.envs.hop import PARAMETER_RANGES  # noqa: E402
 from hopperpin.envs.joint import INFO_KEYS  # noqa: E402
+from hopperpin.envs.render import VIEW_GROUND, FrameRenderer  # noqa: E402
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -374,6 +375,47 @@ def test_rgb_array_frames_follow_the_robot() -> None:
     frames = gym.make_vec("HopperPin-v0", num_envs=2, render_mode="rgb_array")
     frames.reset(seed=0)
     assert [f.shape for f in frames.render()] == [(480, 480, 3)] * 2
+
+
+def test_rgb_array_frames_draw_the_ground_profile() -> None:
+    """The slope scenario's frames draw z = tan(angle) (x - start) beyond the start, and
+    follow the ground beneath the hip up; the flat floor's frames are as before."""
+    env = gym.make("HopperPin-v0", config="slope", render_mode="rgb_array", width=320, height=240)
+    env.reset(seed=0)
+    env.render()
+    renderer = env.unwrapped._frames
+    profile = env.unwrapped.core.config.ground.profile
+    q = np.array(get_scenario("slope").initial.q)
+    q[0] = 1.5  # half a metre up the slope
+    q[1] += np.tan(profile.angle) * (q[0] - profile.start)
+    frame = renderer.draw(q, np.zeros(4), 0.0)
+    xs, zs = (np.asarray(a, dtype=float) for a in renderer._ground.get_data())
+    assert xs[0] < profile.start < xs[-1]  # the view holds the foot of the slope
+    expected = np.where(xs > profile.start, np.tan(profile.angle) * (xs - profile.start), 0.0)
+    np.testing.assert_allclose(zs, expected, rtol=0, atol=1e-12)
+    hip_x = renderer.axes.get_xlim()
+    centre = 0.5 * (hip_x[0] + hip_x[1])
+    ground_there = np.tan(profile.angle) * (centre - profile.start)
+    assert renderer.axes.get_ylim()[0] == pytest.approx(ground_there - VIEW_GROUND, abs=1e-12)
+    flat = FrameRenderer(load_model(), 320, 240)
+    assert not np.array_equal(frame, flat.draw(q, np.zeros(4), 0.0))
+    assert flat.axes.get_ylim()[0] == -VIEW_GROUND
+
+
+def test_recorded_episode_logs_the_pushes() -> None:
+    """The push scenario's first push (50 N for 0.1 s in flight of hop 6) in the hop
+    environment's recorded episode: the push force logged while it acts, and the push
+    impulse it leaves is F T to one step's F dt (the push acts on the steps whose mid-step
+    time is in its window, which starts at an event located inside a step)."""
+    env = gym.make("HopperPinHop-v0", config="push", record_episode=True)
+    env.reset(seed=0)
+    nominal = env.unwrapped.nominal_action
+    for _ in range(8):
+        env.step(nominal)
+    result = env.unwrapped.episode_result()
+    assert np.abs(result.push_force[:, 0]).max() == 50.0
+    dt = env.unwrapped.core.config.sim.dt
+    np.testing.assert_allclose(result.push_impulse[-1], [50.0 * 0.1, 0.0], rtol=0, atol=50.0 * dt)
 
 
 def test_episode_exports_to_the_html_replay(tmp_path: Path) -> None:

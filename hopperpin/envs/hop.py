@@ -448,7 +448,9 @@ class HopperPinHopEnv(EpisodeReplay, gym.Env):
         """The frame now (``rgb_array``), or the last hop played live (``human``)."""
         if self.render_mode == "rgb_array":
             if self._frames is None:
-                self._frames = FrameRenderer(self.core.hopper, self.width, self.height)
+                self._frames = FrameRenderer(
+                    self.core.hopper, self.width, self.height, self.core.config.ground.profile
+                )
             return self._frames.draw(*self.core.state(0))
         if self.render_mode == "human":
             recorder = self.core.recorders[0]

@@ -396,7 +396,9 @@ class HopperPinEnv(EpisodeReplay, gym.Env):
         """The frame now (``rgb_array``), or the episode so far shown live (``human``)."""
         if self.render_mode == "rgb_array":
             if self._frames is None:
-                self._frames = FrameRenderer(self.core.hopper, self.width, self.height)
+                self._frames = FrameRenderer(
+                    self.core.hopper, self.width, self.height, self.core.config.ground.profile
+                )
             return self._frames.draw(*self.core.state(0))
         if self.render_mode == "human":
             assert self._recorder is not None

@@ -27,9 +27,11 @@ import numpy as np
 from ..control.kinematics import Chain
 from ..engine import CompiledBatch
 from ..model import HopperModel
+from ..params import GroundProfile
 from ..recording import make_result
 from ..results import SimResult
 from ..scenarios import RunConfig
+from ..terrain import Terrain
 
 #: Engine state -> log channel, and the channel's shape per sample.
 _CHANNELS: dict[str, tuple[str, tuple[int, ...]]] = {
@@ -45,8 +47,12 @@ _CHANNELS: dict[str, tuple[str, tuple[int, ...]]] = {
     "phase": ("phase", ()),
     "spring_force": ("spring_force", (2,)),
     "spring_stiffness": ("spring_stiffness", ()),
+    "contact_normal": ("normals", (2, 2)),
+    "push_force": ("push_force", (2,)),
+    "push_impulse": ("push_impulse", (2,)),
     "actuator_work": ("work_actuator", ()),
     "contact_work": ("work_contact", ()),
+    "push_work": ("work_push", ()),
 }
 _INTEGER_CHANNELS = {"contact_mode": np.int8, "phase": np.int8}
 
@@ -138,15 +144,19 @@ _GROUND_COLOR = "#8c8c8c"
 
 
 class FrameRenderer:
-    """The planar robot drawn into an RGB array, following the hip.
+    """The planar robot and the ground drawn into an RGB array, following the hip.
 
     Args:
         hopper: The robot model (the chain's offsets, contact points and link centres are
             read from it).
         width, height: The frame's size [pixels].
+        profile: The ground's shape (``None``: the flat floor); off the flat floor the view
+            follows the ground beneath the hip up and down.
     """
 
-    def __init__(self, hopper: HopperModel, width: int, height: int) -> None:
+    def __init__(
+        self, hopper: HopperModel, width: int, height: int, profile: GroundProfile | None = None
+    ) -> None:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
@@ -160,7 +170,11 @@ class FrameRenderer:
         ax.set_facecolor("#f4f6fb")
         self.view_width = VIEW_HEIGHT * width / height
         ax.set_ylim(-VIEW_GROUND, VIEW_HEIGHT - VIEW_GROUND)
-        ax.axhline(0.0, color=_GROUND_COLOR, linewidth=2.0)
+        terrain = Terrain(profile) if profile is not None else None
+        self._terrain = None if terrain is None or terrain.is_flat else terrain
+        if self._terrain is None:
+            ax.axhline(0.0, color=_GROUND_COLOR, linewidth=2.0)
+        (self._ground,) = ax.plot([], [], color=_GROUND_COLOR, linewidth=2.0)
         (self._ticks,) = ax.plot([], [], color=_GROUND_COLOR, linewidth=1.0)
         (self._foot,) = ax.plot([], [], color=_FOOT_COLOR, linewidth=4.0, solid_capstyle="round")
         (self._leg,) = ax.plot([], [], color=_LINK_COLOR, linewidth=4.0, marker="o", markersize=5.0)
@@ -192,7 +206,17 @@ class FrameRenderer:
         lo, hi = centre - 0.5 * self.view_width, centre + 0.5 * self.view_width
         self.axes.set_xlim(lo, hi)
         ticks = np.arange(math.ceil(lo / 0.5), math.floor(hi / 0.5) + 1) * 0.5
-        self._ticks.set_data(np.repeat(ticks, 3), np.tile([0.0, -0.03, math.nan], len(ticks)))
+        if self._terrain is None:
+            tick_z = np.zeros(len(ticks))
+        else:
+            gx, gz = self._terrain.section(lo, hi)
+            self._ground.set_data(gx, gz)
+            tick_z = np.array([self._terrain.height(float(x)) for x in ticks])
+            base = self._terrain.height(centre)
+            self.axes.set_ylim(base - VIEW_GROUND, base + VIEW_HEIGHT - VIEW_GROUND)
+        tick_x = np.repeat(ticks, 3)
+        tick_y = np.column_stack((tick_z, tick_z - 0.03, np.full(len(ticks), math.nan))).ravel()
+        self._ticks.set_data(tick_x, tick_y)
         self._clock.set_text(f"t = {t:.3f} s")
         self.canvas.draw()
         return np.asarray(self.canvas.buffer_rgba())[:, :, :3].copy()

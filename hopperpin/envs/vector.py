@@ -198,7 +198,9 @@ class BatchVectorEnv(VectorEnv):
         if self.render_mode != "rgb_array":
             return None
         if self._frames is None:
-            self._frames = FrameRenderer(self.core.hopper, self.width, self.height)
+            self._frames = FrameRenderer(
+                self.core.hopper, self.width, self.height, self.core.config.ground.profile
+            )
         return tuple(self._frames.draw(*self.core.state(i)) for i in range(self.num_envs))
 
     def __repr__(self) -> str:
