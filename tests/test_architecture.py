@@ -112,6 +112,7 @@ ALLOWED: dict[str, set[str]] = {
         "recording",
         "results",
         "scenarios",
+        "terrain",
         "viz",
     },
     "cli": {
