@@ -40,7 +40,7 @@ from ..params import ControllerParams
 from . import options
 from .options import refuse
 from .render import EpisodeRecorder, FrameRenderer, LiveView
-from .single import EpisodeReplay, info_row, recorded_episode
+from .single import EpisodeReplay, info_row
 
 #: The parameters a step adjusts by default and their half-ranges, xdot_d +- 1 m/s,
 #: k_xdot +- 0.08 s, K_s2 +- 4000 N/m (the paper's 1 m/s, 0.08 s and 8000 N/m at the
@@ -387,6 +387,7 @@ class HopperPinHopEnv(EpisodeReplay, gym.Env):
         **kwargs: Those of :class:`HopBatch`.
     """
 
+    env_id = "HopperPinHop-v0"
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 30}
 
     def __init__(
@@ -404,10 +405,12 @@ class HopperPinHopEnv(EpisodeReplay, gym.Env):
         self.core = HopBatch(1, **kwargs)
         self.observation_space = self.core.observation_space
         self.action_space = self.core.action_space
-        if record or self.render_mode == "human":
-            self.core.recorders[0] = EpisodeRecorder(
-                self.core.batch, 0, self.core.config, "HopperPinHop-v0"
-            )
+        self._recorder = (
+            EpisodeRecorder(self.core.batch, 0, self.core.config, self.env_id)
+            if record or self.render_mode == "human"
+            else None
+        )
+        self.core.recorders[0] = self._recorder
         self._frames: FrameRenderer | None = None
         self._live: LiveView | None = None
 
@@ -443,24 +446,3 @@ class HopperPinHopEnv(EpisodeReplay, gym.Env):
         if self.render_mode == "human":
             self.render()
         return obs[0], float(reward[0]), bool(terminated[0]), False, info_row(info, 0)
-
-    def render(self) -> np.ndarray | None:
-        """The frame now (``rgb_array``), or the last hop played live (``human``)."""
-        if self.render_mode == "rgb_array":
-            if self._frames is None:
-                self._frames = FrameRenderer(
-                    self.core.hopper, self.width, self.height, self.core.config.ground.profile
-                )
-            return self._frames.draw(*self.core.state(0))
-        if self.render_mode == "human":
-            recorder = self.core.recorders[0]
-            assert recorder is not None
-            if self._live is None:
-                self._live = LiveView(self.core.hopper, "hopperpin: HopperPinHop-v0")
-            self._live.show(recorder.result())
-        return None
-
-    def episode_result(self) -> Any:
-        """The episode so far as a :class:`~hopperpin.results.SimResult`, sampled every
-        :data:`RECORD_PERIOD` (with ``record_episode=True`` or ``render_mode="human"``)."""
-        return recorded_episode(self.core.recorders[0])

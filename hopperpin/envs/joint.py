@@ -33,7 +33,7 @@ from ..model import ACTUATED_JOINTS
 from . import options
 from .options import refuse
 from .render import EpisodeRecorder, FrameRenderer, LiveView
-from .single import EpisodeReplay, info_row, recorded_episode
+from .single import EpisodeReplay, info_row
 
 #: The engine's statuses of a hopper that has stopped for good.
 ENDED = ("fell", "diverged")
@@ -338,6 +338,7 @@ class HopperPinEnv(EpisodeReplay, gym.Env):
             weights, the health ranges, ``reset_noise_scale``, ...).
     """
 
+    env_id = "HopperPin-v0"
     metadata: ClassVar[dict[str, Any]] = {"render_modes": ["human", "rgb_array"], "render_fps": 125}
 
     def __init__(
@@ -357,7 +358,7 @@ class HopperPinEnv(EpisodeReplay, gym.Env):
         self.observation_space = self.core.observation_space
         self.action_space = self.core.action_space
         self._recorder = (
-            EpisodeRecorder(self.core.batch, 0, self.core.config, "HopperPin-v0")
+            EpisodeRecorder(self.core.batch, 0, self.core.config, self.env_id)
             if record or self.render_mode == "human"
             else None
         )
@@ -391,23 +392,3 @@ class HopperPinEnv(EpisodeReplay, gym.Env):
         if self.render_mode == "human":
             self.render()
         return obs[0], float(reward[0]), bool(terminated[0]), False, info_row(info, 0)
-
-    def render(self) -> np.ndarray | None:
-        """The frame now (``rgb_array``), or the episode so far shown live (``human``)."""
-        if self.render_mode == "rgb_array":
-            if self._frames is None:
-                self._frames = FrameRenderer(
-                    self.core.hopper, self.width, self.height, self.core.config.ground.profile
-                )
-            return self._frames.draw(*self.core.state(0))
-        if self.render_mode == "human":
-            assert self._recorder is not None
-            if self._live is None:
-                self._live = LiveView(self.core.hopper, "hopperpin: HopperPin-v0")
-            self._live.show(self._recorder.result())
-        return None
-
-    def episode_result(self) -> Any:
-        """The episode so far as a :class:`~hopperpin.results.SimResult`, one sample per
-        step (with ``record_episode=True`` or ``render_mode="human"``)."""
-        return recorded_episode(self._recorder)

@@ -1,8 +1,5 @@
-"""What the two single environments share: one hopper's row of the batch's info, and the
-recorded episode (as a result, as the HTML replay) with the live viewer it may show in.
-
-Each environment keeps its own ``episode_result`` (its docstring says how often it
-samples) and hands the shared part its recorder.
+"""What the two single environments share: one hopper's row of the batch's info, the
+frames and the live viewer, and the recorded episode as a result and as the HTML replay.
 """
 
 from __future__ import annotations
@@ -12,7 +9,7 @@ from typing import Any
 import numpy as np
 
 from .options import refuse
-from .render import EpisodeRecorder, LiveView
+from .render import EpisodeRecorder, FrameRenderer, LiveView
 
 
 def info_row(info: dict[str, np.ndarray], i: int) -> dict[str, Any]:
@@ -20,28 +17,46 @@ def info_row(info: dict[str, np.ndarray], i: int) -> dict[str, Any]:
     return {k: (v[i] if v.dtype == object else float(v[i])) for k, v in info.items()}
 
 
-def recorded_episode(recorder: EpisodeRecorder | None) -> Any:
-    """The recorder's episode as a SimResult, or an error naming ``record_episode``."""
-    if recorder is None:
-        raise refuse(
-            "record_episode",
-            False,
-            "the episode was not recorded: make the environment with record_episode=True "
-            "(or render_mode='human')",
-        )
-    return recorder.result()
-
-
 class EpisodeReplay:
-    """The HTML replay of the recorded episode and the live viewer's end, for an
-    environment with ``core.hopper``, ``_live`` and :meth:`episode_result`."""
+    """Rendering and the recorded episode, for an environment with ``core`` (its one-hopper
+    batch: ``hopper``, ``config``, ``state(0)``), ``render_mode``, ``width``, ``height``,
+    ``_recorder`` (an :class:`~hopperpin.envs.render.EpisodeRecorder` or ``None``), ``_frames`` and ``_live``
+    (``None`` until first used), and its id as ``env_id``."""
 
+    env_id: str
     core: Any
+    render_mode: str | None
+    width: int
+    height: int
+    _recorder: EpisodeRecorder | None
+    _frames: FrameRenderer | None
     _live: LiveView | None
 
+    def render(self) -> np.ndarray | None:
+        """The frame now (``rgb_array``), or the episode so far played live (``human``)."""
+        if self.render_mode == "rgb_array":
+            if self._frames is None:
+                profile = self.core.config.ground.profile
+                self._frames = FrameRenderer(self.core.hopper, self.width, self.height, profile)
+            return self._frames.draw(*self.core.state(0))
+        if self.render_mode == "human":
+            assert self._recorder is not None
+            if self._live is None:
+                self._live = LiveView(self.core.hopper, f"hopperpin: {self.env_id}")
+            self._live.show(self._recorder.result())
+        return None
+
     def episode_result(self) -> Any:
-        """The recorded episode as a SimResult: each environment defines it."""
-        raise NotImplementedError
+        """The episode so far as a :class:`~hopperpin.results.SimResult`, as the
+        environment samples it (with ``record_episode=True`` or ``render_mode="human"``)."""
+        if self._recorder is None:
+            raise refuse(
+                "record_episode",
+                False,
+                "the episode was not recorded: make the environment with record_episode=True "
+                "(or render_mode='human')",
+            )
+        return self._recorder.result()
 
     def export_html(self, path: Any) -> Any:
         """Write the episode so far as hopperpin's HTML replay; the path written."""
