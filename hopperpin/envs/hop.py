@@ -383,7 +383,8 @@ class HopperPinHopEnv(EpisodeReplay, gym.Env):
             hop played live at real time).
         width, height: The rgb_array frame's size [pixels].
         record_episode: Sample the state every :data:`RECORD_PERIOD` while hopping, for
-            :meth:`~hopperpin.envs.single.EpisodeReplay.episode_result` (always on with ``render_mode="human"``).
+            :meth:`~hopperpin.envs.single.EpisodeReplay.episode_result` (always on with
+            ``render_mode="human"``).
         **kwargs: Those of :class:`HopBatch`.
     """
 

@@ -332,8 +332,9 @@ class HopperPinEnv(EpisodeReplay, gym.Env):
         render_mode: ``None``, ``"rgb_array"`` (:class:`~hopperpin.envs.render.FrameRenderer`)
             or ``"human"`` (:class:`~hopperpin.envs.render.LiveView`).
         width, height: The rgb_array frame's size [pixels].
-        record_episode: Keep every step's state, for :meth:`~hopperpin.envs.single.EpisodeReplay.episode_result` (always on
-            with ``render_mode="human"``).
+        record_episode: Keep every step's state, for
+            :meth:`~hopperpin.envs.single.EpisodeReplay.episode_result` (always on with
+            ``render_mode="human"``).
         **kwargs: Those of :class:`JointBatch` (``config``, ``frame_skip``, the reward's
             weights, the health ranges, ``reset_noise_scale``, ...).
     """

@@ -20,8 +20,8 @@ def info_row(info: dict[str, np.ndarray], i: int) -> dict[str, Any]:
 class EpisodeReplay:
     """Rendering and the recorded episode, for an environment with ``core`` (its one-hopper
     batch: ``hopper``, ``config``, ``state(0)``), ``render_mode``, ``width``, ``height``,
-    ``_recorder`` (an :class:`~hopperpin.envs.render.EpisodeRecorder` or ``None``), ``_frames`` and ``_live``
-    (``None`` until first used), and its id as ``env_id``."""
+    ``_recorder`` (an :class:`~hopperpin.envs.render.EpisodeRecorder` or ``None``),
+    ``_frames`` and ``_live`` (``None`` until first used), and its id as ``env_id``."""
 
     env_id: str
     core: Any
