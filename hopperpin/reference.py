@@ -116,14 +116,7 @@ class ReferenceHopper:
         """Start from (q0, v0) at t0 with the ground at rest; the controller is reset and
         called once, so that sample 0 holds its output at t0."""
         self.state = StepState(q=np.array(q0, dtype=float), v=np.array(v0, dtype=float))
-        self.t0 = self.t = float(t0)
-        self.step_index = 0
-        self.stop = None
-        self.events = []
-        self.events_located = 0
-        self.hops = HopRecorder(self.hopper)
-        self.apexes = []
-        self.world.pushes = PushSchedule(self.pushes)
+        self._start_afresh(float(t0))
         self.controller.reset(self.t, self.state.q, self.state.v)
         self._call_controller()
         self.state.tau = self.control[0].copy()
@@ -321,6 +314,17 @@ class ReferenceHopper:
             return {f"angle{j + 1}": float(c.angles[j]) for j in range(3)}
         return {}
 
+    def _start_afresh(self, t0: float) -> None:
+        """A run's bookkeeping afresh from time t0 (:meth:`reset` and :meth:`set_state`)."""
+        self.t0 = self.t = t0
+        self.step_index = 0
+        self.stop = None
+        self.events = []
+        self.events_located = 0
+        self.hops = HopRecorder(self.hopper)
+        self.apexes = []
+        self.world.pushes = PushSchedule(self.pushes)
+
     def set_state(self, state: HopperState) -> None:
         """Continue from ``state`` (an apex, or a state read earlier): the robot, the ground
         and the controller's memory as given, the step count, events and hop record
@@ -331,14 +335,7 @@ class ReferenceHopper:
             a=np.array(state.a, dtype=float),
             ground=list(map(float, state.ground)),
         )
-        self.t0 = self.t = float(state.t)
-        self.step_index = 0
-        self.stop = None
-        self.events = []
-        self.events_located = 0
-        self.hops = HopRecorder(self.hopper)
-        self.apexes = []
-        self.world.pushes = PushSchedule(self.pushes)
+        self._start_afresh(float(state.t))
         c = self.controller
         if isinstance(c, HoppingController):
             c.set_memory(state.controller)

@@ -41,14 +41,7 @@ void Hopper::reset(const double q0[6], const double v0[6], double start, pinocch
   state = StepState{};
   std::copy(q0, q0 + 6, state.q);
   std::copy(v0, v0 + 6, state.v);
-  t0 = start;
-  t = start;
-  step_index = 0;
-  stop = StopInfo{};
-  recorded = 0;
-  last_recorded_step_ = -1;
-  events.clear();
-  error = nullptr;
+  start_afresh(start);
   control = ControlOutput{};
   std::visit(Overloaded{
                  [&](HoppingController& c) { c.reset(t, state.q, state.v); },
@@ -57,13 +50,24 @@ void Hopper::reset(const double q0[6], const double v0[6], double start, pinocch
                  [&](CallbackController& c) { c.reset(t, state.q, state.v); },
              },
              controller);
+  call_controller(data, t, state);
+  std::copy(control.tau, control.tau + 3, state.tau);
+  observe(nullptr, nullptr);
+}
+
+void Hopper::start_afresh(double start) {
+  t0 = start;
+  t = start;
+  step_index = 0;
+  stop = StopInfo{};
+  recorded = 0;
+  last_recorded_step_ = -1;
+  events.clear();
+  error = nullptr;
   events_located = 0;
   hops = HopRecorder(robot, kLoadFraction);
   apexes.clear();
   pushes = PushSchedule(push_specs);
-  call_controller(data, t, state);
-  std::copy(control.tau, control.tau + 3, state.tau);
-  observe(nullptr, nullptr);
 }
 
 std::vector<double> Hopper::memory() const {
@@ -94,18 +98,7 @@ void Hopper::set_state(const SavedState& saved, pinocchio::Data& data) {
   std::copy(saved.v, saved.v + 6, state.v);
   std::copy(saved.a, saved.a + 6, state.a);
   std::copy(saved.ground, saved.ground + 4, state.ground);
-  t0 = saved.t;
-  t = saved.t;
-  step_index = 0;
-  stop = StopInfo{};
-  recorded = 0;
-  last_recorded_step_ = -1;
-  events.clear();
-  error = nullptr;
-  events_located = 0;
-  hops = HopRecorder(robot, kLoadFraction);
-  apexes.clear();
-  pushes = PushSchedule(push_specs);
+  start_afresh(saved.t);
   restore_memory(saved.memory);
   call_controller(data, t, state);
   std::copy(control.tau, control.tau + 3, state.tau);

@@ -182,6 +182,8 @@ class Hopper {
   // true if the run must stop at the apex just passed.
   bool observe(const double* prev_t, const StepState* prev);
   void restore_memory(const std::vector<double>& memory);
+  // A run's bookkeeping afresh from time `start` (reset and set_state).
+  void start_afresh(double start);
   // The checks after a committed step; true if the run must stop.
   bool check_after_step();
   void set_stop(int status, int cause, std::initializer_list<double> values);
