@@ -43,6 +43,7 @@ in the run's ``stability_status``; any other exception stops the sweep.
 
 from __future__ import annotations
 
+import abc
 import concurrent.futures as cf
 import contextlib
 import json
@@ -254,19 +255,20 @@ def _chunks(spec: SweepSpec, todo: Sequence[int], parallel: int) -> list[Chunk]:
     return out
 
 
-class _Executor:
+class _Executor(abc.ABC):
     """Runs chunks; yields (runs, rows) as they finish."""
 
     description = ""
     parallel = 1
     threads = 1
 
+    @abc.abstractmethod
     def results(
         self, chunks: list[Chunk], args: tuple[Any, ...]
     ) -> Iterator[tuple[tuple[int, ...], list[dict[str, Any]]]]:
-        raise NotImplementedError
+        """Each chunk's runs and their table rows, in the order they finish."""
 
-    def close(self) -> None:
+    def close(self) -> None:  # noqa: B027 - nothing to release by default (in this process)
         """Release the workers."""
 
 
