@@ -19,6 +19,7 @@ caller can run them as one batch of simulations).
 * :func:`match_spectra`: the one-to-one pairing of two spectra that comparison uses;
 * :func:`multiplier_noise`: the spread a map's noise, given as a covariance, puts on
   each multiplier;
+* :func:`stencil_noise`: the noise of a map's values that the stencil shows itself;
 * :func:`difference_step`: the step rule both use.
 
 Errors. Bad arguments (a wrong shape, a non-finite start, an option out of
@@ -319,6 +320,37 @@ def _jacobian(values: np.ndarray, half_width: np.ndarray) -> np.ndarray:
     """Central-difference Jacobian from the stencil's values (2n, n): J[i, j] = dF_i/dx_j."""
     n = half_width.size
     return ((values[:n] - values[n:]) / (2.0 * half_width[:, None])).T
+
+
+def stencil_noise(values: np.ndarray, n: int) -> np.ndarray:
+    r"""The noise of each output that the Floquet stencil shows by itself, shape (n,).
+
+    Along coordinate :math:`j` the stencil holds five equally spaced points
+    :math:`x + k\,(h_j/2)\,e_j`, :math:`k = -2, \dots, 2`. Their fourth difference
+
+    .. math::
+
+        D_{ij} = F_i^{(-2)} - 4 F_i^{(-1)} + 6 F_i^{(0)} - 4 F_i^{(+1)} + F_i^{(+2)}
+
+    is :math:`\partial_j^4 F_i \, (h_j/2)^4` for a smooth map, negligible at a
+    difference step, and has variance :math:`70\,\sigma_i^2` for independent noise
+    of standard deviation :math:`\sigma_i` on the values (the coefficients' squares
+    sum to 70). So :math:`\sigma_i \approx (\tfrac{1}{70 n} \sum_j D_{ij}^2)^{1/2}`;
+    the smooth part can only raise it. This is the difference-table estimate of
+    computational noise (More and Wild, SIAM J. Sci. Comput. 33, 2011) at order
+    four, made from the points the multipliers need anyway.
+
+    Args:
+        values: The map at :math:`x^*`, then the stencils at :math:`h` and
+            :math:`h/2` (plus rows, minus rows), shape (4n + 1, n).
+        n: The state's dimension.
+    """
+    centre = values[0]
+    plus_full, minus_full = values[1 : n + 1], values[n + 1 : 2 * n + 1]
+    plus_half, minus_half = values[2 * n + 1 : 3 * n + 1], values[3 * n + 1 :]
+    # Row j of each block is the point displaced along coordinate j.
+    fourth = minus_full - 4.0 * minus_half + 6.0 * centre[None, :] - 4.0 * plus_half + plus_full
+    return np.sqrt(np.mean(fourth**2, axis=0) / 70.0)
 
 
 def _describe_bad(points: np.ndarray, values: np.ndarray) -> str:
@@ -803,8 +835,9 @@ def floquet_multipliers(
     noise of :math:`\Delta` is :math:`\sqrt{5}` times that of
     :math:`\lambda(h)` (the halved step doubles it). The second term is the
     Bauer-Fike bound on what the noise :math:`\sigma_i` of :math:`F_i` (the
-    ``noise`` given, and at least its rounding,
-    :math:`\varepsilon \max(|F_i(x^*)|, s_i)`) can do through the Jacobian's
+    ``noise`` given, at least its rounding,
+    :math:`\varepsilon \max(|F_i(x^*)|, s_i)`, and at least the noise the
+    stencil's own fourth differences show, :func:`stencil_noise`) can do through the Jacobian's
     entries, :math:`\kappa(V)` being the condition number of the eigenvector
     matrix; it keeps the estimate from vanishing where the two steps happen to
     agree. The accuracy is an estimate, not a bound: a map that is not smooth
@@ -882,8 +915,10 @@ def floquet_multipliers(
     multipliers, vectors = _sorted_spectrum(jac)
     multipliers_halved, change = match_spectra(multipliers, np.linalg.eigvals(jac_halved))
     # Bauer-Fike: the noise sigma_i on F_i puts an error of about sigma_i / h_j on
-    # J_ij, which moves the eigenvalues by at most cond(V) times its norm.
+    # J_ij, which moves the eigenvalues by at most cond(V) times its norm. The noise is
+    # the largest of the one given, the rounding and the one the stencil shows itself.
     sigma = np.maximum(rule.noise, _EPS * np.maximum(np.abs(values[0]), rule.scale))
+    sigma = np.maximum(sigma, stencil_noise(values, n))
     with np.errstate(over="ignore", invalid="ignore"):
         kappa = float(np.linalg.cond(vectors))
         noise_error = kappa * float(np.linalg.norm(sigma[:, None] / h[None, :]))

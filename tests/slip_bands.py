@@ -112,12 +112,37 @@ def independent_fixed_point(runner: SpringMassRunner, energy: float, guess: floa
     )
 
 
-def richardson_multiplier(stiffness: float, angle_deg: float, guess: float, speed: float = 5.0):
-    """The multiplier at rtol = 1e-13 by Richardson on central differences at 1e-5 and 2e-5 m.
-
-    Returns (multiplier, its change against steps 5e-6 and 1e-5, the fixed point).
+def map_noise(apex_map, y: float, spacing: float = 1e-6, points: int = 17) -> float:
+    """The standard deviation of the map's values about a quartic fitted over
+    ``points`` heights ``spacing`` [m] apart around ``y``: its noise, measured
+    without :mod:`hopperpin.stability` (the fit's own smooth error is below 1e-20 m).
     """
-    runner = runner_at(stiffness, angle_deg, rtol=1e-13, atol=1e-15)
+    offsets = spacing * (np.arange(points) - points // 2)
+    values = np.array([apex_map(np.array([y + d]))[0] for d in offsets])
+    residual = values - np.polyval(np.polyfit(offsets, values, 4), offsets)
+    return float(np.sqrt(np.sum(residual**2) / (points - 5)))
+
+
+def richardson_multiplier(
+    stiffness: float,
+    angle_deg: float,
+    guess: float,
+    speed: float = 5.0,
+    *,
+    rtol: float = 1e-13,
+    atol: float = 1e-15,
+):
+    """The multiplier by Richardson on central differences at 1e-5 and 2e-5 m, with
+    its uncertainty, at a brentq fixed point of the map integrated at ``rtol``.
+
+    The uncertainty is twice the change against the same extrapolation at 5e-6 and
+    1e-5 m (its truncation) plus two standard deviations of what the map's measured
+    noise sigma does to it: (4 d(h) - d(2h)) / 3 with d(h) = (F(y + h) - F(y - h)) / 2h
+    has a standard deviation of sigma / h * sqrt(8/9 + 1/72).
+
+    Returns (multiplier, its uncertainty, the fixed point).
+    """
+    runner = runner_at(stiffness, angle_deg, rtol=rtol, atol=atol)
     energy = reference_energy(runner, speed)
     y_star = independent_fixed_point(runner, energy, guess)
     apex_map = runner.apex_height_map(energy)
@@ -129,7 +154,8 @@ def richardson_multiplier(stiffness: float, angle_deg: float, guess: float, spee
 
     coarse = (4.0 * d(1e-5) - d(2e-5)) / 3.0
     fine = (4.0 * d(5e-6) - d(1e-5)) / 3.0
-    return coarse, abs(coarse - fine), y_star
+    noise = map_noise(apex_map, y_star) / 1e-5 * math.sqrt(8.0 / 9.0 + 1.0 / 72.0)
+    return coarse, 2.0 * abs(coarse - fine) + 2.0 * noise, y_star
 
 
 def decay_multiplier(gait: Gait, delta: float = 1e-6, max_strides: int = 30) -> tuple[float, int]:
@@ -190,10 +216,12 @@ def main() -> None:
         stable = [a for a in grid if analyse(20e3, a, speed).stable]
         text = f"{stable[0]:.2f} .. {stable[-1]:.2f} deg" if stable else "none"
         print(f" {speed:.0f} m/s: {text}")
-    print("\nMultiplier at 20 kN/m: module (rtol 1e-12) vs Richardson (rtol 1e-13) vs decay")
+    print("\nMultiplier at 20 kN/m: module vs Richardson (both rtol 1e-12) vs decay")
     for k, a in ((20e3, 66.5), (20e3, 67.5), (20e3, 68.6), (15e3, 64.0), (30e3, 72.5)):
         gait = analyse(k, a, rtol=1e-12)
-        ref, ref_change, _ = richardson_multiplier(k, a, float(gait.fixed_point.x[0]))
+        ref, ref_change, _ = richardson_multiplier(
+            k, a, float(gait.fixed_point.x[0]), rtol=1e-12, atol=1e-14
+        )
         dec, strides = decay_multiplier(gait)
         fl = gait.floquet
         scaled = floquet_multipliers(

@@ -642,25 +642,29 @@ def test_slip_band_edges_hold_without_newton(slip_bands) -> None:
 @pytest.mark.parametrize(("stiffness", "angle"), [(20e3, 66.5), (20e3, 68.6), (30e3, 72.5)])
 def test_slip_multiplier_agrees_with_independent_estimates(stiffness, angle) -> None:
     """The module's multiplier against (a) a Richardson-extrapolated central difference on
-    the map integrated at rtol = 1e-13 around a brentq fixed point, and (b) the decay of a
-    1e-6 m perturbation over up to 30 strides (see ``slip_bands.decay_multiplier``).
+    the same map (rtol = 1e-12) around a brentq fixed point, and (b) the decay of a 1e-6 m
+    perturbation over up to 30 strides (see ``slip_bands.decay_multiplier``).
 
-    (a) is a more accurate value of the same physics (its two extrapolations agree to
-    1e-10); the module runs on the map at rtol = 1e-12, whose own derivative differs from
-    the reference by < 1e-10 (the same extrapolation on it), and at a fixed point solved to
-    |F(y) - y| <= 1e-12, so its true error must be within its accuracy. (b) errs by the
-    map's 1e-15 m noise over a final deviation >= 1e-9 m, ~1e-6 relative, shared among
-    2N >= 4 strides: up to 5e-8 on top of the module's accuracy.
+    (a) carries an uncertainty of its own (its truncation and the map's measured noise,
+    see ``slip_bands.richardson_multiplier``, about 1e-10 here), so the two must agree
+    within the sum of the module's accuracy and that uncertainty: each is an estimate of
+    one method's error on the same map, and neither is smaller than the map's noise over
+    the step allows. The map at rtol = 1e-13 has the same fixed point to 1e-8 m. (b) errs
+    by the map's 1e-15 m noise over a final deviation >= 1e-9 m, ~1e-6 relative, shared
+    among 2N >= 4 strides: up to 5e-8 on top of the module's accuracy.
     """
     gait = analyse(stiffness, angle, rtol=1e-12)
     fl = gait.floquet
     assert fl.success, fl.message
-    reference, spread, y_star = richardson_multiplier(
-        stiffness, angle, float(gait.fixed_point.x[0])
+    x_star = float(gait.fixed_point.x[0])
+    reference, uncertainty, y_star = richardson_multiplier(
+        stiffness, angle, x_star, rtol=1e-12, atol=1e-14
     )
-    assert spread < 1e-9
-    assert abs(float(gait.fixed_point.x[0]) - y_star) < 1e-8
-    assert abs(gait.multiplier - reference) <= fl.accuracy
+    assert uncertainty < 1e-9
+    assert abs(x_star - y_star) < 1e-9
+    _, _, y_tight = richardson_multiplier(stiffness, angle, x_star)
+    assert abs(x_star - y_tight) < 1e-8
+    assert abs(gait.multiplier - reference) <= fl.accuracy + uncertainty
     assert fl.accuracy < 1e-6
     decayed, strides = decay_multiplier(gait)
     assert strides >= 2
