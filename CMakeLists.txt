@@ -4,7 +4,7 @@
 # headers and CMake configuration come with the `pin` wheel (through cmeel), Eigen's
 # with `cmeel-eigen`. The extension uses Pinocchio's precompiled algorithms
 # (libpinocchio_default), so it is tied to the exact `pin` version it was built
-# against; hopperpin/engine.py checks that at import.
+# against; hopperpin/engine/compiled.py checks that at import.
 cmake_minimum_required(VERSION 3.18...3.31)
 project(hopperpin LANGUAGES NONE)
 
@@ -58,7 +58,10 @@ find_package(nanobind CONFIG REQUIRED)
 
 nanobind_add_module(
   _engine NB_STATIC
-  src/bindings.cpp src/engine.cpp src/hopping.cpp src/integrators.cpp src/robot.cpp)
+  src/engine/bindings.cpp src/engine/engine.cpp src/engine/integrators.cpp
+  src/control/hopping.cpp src/robot/robot.cpp)
+# Sources include one another by their layer folder: #include "world/contact.hpp".
+target_include_directories(_engine PRIVATE src)
 target_link_libraries(_engine PRIVATE pinocchio::pinocchio_default)
 # The engine must equal the Python reference bit for bit: no fused multiply-adds,
 # no fast-math reassociation, and no -march (Eigen's alignment must match the wheel's).

@@ -7,7 +7,7 @@ paper's 10 s against MuJoCo's C loop, a physics step against Pinocchio's ABA),
 ``mujoco.rollout``, and the cost against N and threads), :mod:`~benchmarks.bench_callbacks`
 (Python controllers in the compiled engine), :mod:`~benchmarks.bench_pinocchio`
 (``crba``, ``rnea``, ``aba`` from Python against the robot's size),
-:mod:`~benchmarks.bench_dynamics` (the :mod:`hopperpin.dynamics` wrappers against raw
+:mod:`~benchmarks.bench_dynamics` (the :mod:`hopperpin.robot.dynamics` wrappers against raw
 Pinocchio), :mod:`~benchmarks.bench_memory` (the preallocated log) and
 :mod:`~benchmarks.bench_startup` (``import hopperpin``, ``hopperpin info``). The MuJoCo
 model of the same hopper: :mod:`~benchmarks.mujoco_peer`. Shared timing and statistics:

@@ -25,7 +25,7 @@
    Target: ``run(q0s)`` over the first 0.4 s at most 1.0x the rollout on 2 threads.
 
 2. **How the cost grows**: per hopper-step against N (1 to 4096 hoppers) and threads
-   (1, 2), with :class:`hopperpin.engine.CompiledBatch` and logging nearly off. The
+   (1, 2), with :class:`hopperpin.engine.compiled.CompiledBatch` and logging nearly off. The
    hoppers start from states of the paper's gait spread over 2 s of it (hop 5 on),
    so that at every N the batch averages over the gait's phases; each case runs about
    the same number of hopper-steps. All cases alternate in the same rounds, and every
@@ -40,10 +40,10 @@ from typing import Any
 import numpy as np
 
 from hopperpin import load_model
-from hopperpin.batch import BatchSimulator
-from hopperpin.engine import CompiledBatch
-from hopperpin.model import HopperModel
-from hopperpin.recording import HopperState, allocate_log
+from hopperpin.engine.batch import BatchSimulator
+from hopperpin.engine.compiled import CompiledBatch
+from hopperpin.engine.recording import HopperState, allocate_log
+from hopperpin.robot.model import HopperModel
 
 from .common import (
     Settings,

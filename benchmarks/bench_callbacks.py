@@ -30,9 +30,9 @@ import numpy as np
 from hopperpin import load_model
 from hopperpin.control.hopping import HoppingController
 from hopperpin.control.passive import JointHold
-from hopperpin.model import HopperModel
-from hopperpin.scenarios import get_scenario
-from hopperpin.sim import Simulator
+from hopperpin.engine.sim import Simulator
+from hopperpin.robot.model import HopperModel
+from hopperpin.run.scenarios import get_scenario
 
 from .common import Settings, compare_callables, format_table, median_ratio_text, us, us_text
 

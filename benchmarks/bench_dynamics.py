@@ -1,4 +1,4 @@
-"""Each :mod:`hopperpin.dynamics` wrapper against the raw Pinocchio calls it makes.
+"""Each :mod:`hopperpin.robot.dynamics` wrapper against the raw Pinocchio calls it makes.
 
 The "raw" side of each pair is the Pinocchio algorithm(s) the wrapper calls
 and the accessors that read the wanted numbers out of ``pin.Data``, with
@@ -16,9 +16,9 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from hopperpin import dynamics as dyn
 from hopperpin import load_model
-from hopperpin.scenarios import PAPER_INITIAL_Q
+from hopperpin.robot import dynamics as dyn
+from hopperpin.run.scenarios import PAPER_INITIAL_Q
 
 from .common import Settings, compare_statements, format_table, median_ratio_text, us
 
@@ -30,7 +30,7 @@ class Pair:
     """A wrapper and the raw calls it wraps.
 
     Attributes:
-        name: The :mod:`hopperpin.dynamics` function.
+        name: The :mod:`hopperpin.robot.dynamics` function.
         wrapper: Statement calling it.
         raw: Statement making the same Pinocchio calls, nothing else.
         note: What the raw side is.
@@ -233,6 +233,9 @@ def run(settings: Settings) -> dict[str, Any]:
             "raw side",
         ),
         rows,
-        title=f"hopperpin.dynamics wrappers vs raw Pinocchio ({settings.rounds} alternated rounds)",
+        title=(
+            f"hopperpin.robot.dynamics wrappers vs raw Pinocchio "
+            f"({settings.rounds} alternated rounds)"
+        ),
     )
     return {"pairs": results, "target_ratio": TARGET_RATIO, "table": table}

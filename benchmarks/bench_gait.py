@@ -1,6 +1,6 @@
 """The paper's Floquet multipliers (fixed point and Jacobian) against the target of 10 s.
 
-One analysis, :func:`hopperpin.gait.gait_stability` of the ``paper`` scenario from its
+One analysis, :func:`hopperpin.analysis.gait.gait_stability` of the ``paper`` scenario from its
 initial state (the 20 s run that settles the gait, the map's noise over 8 tick phases,
 Newton, the multipliers at the step and at its half), alternated round by round with a
 plain 20 s run of the same scenario (the settling run alone, which the analysis
@@ -25,7 +25,7 @@ TARGET_SECONDS = 10.0
 def run(settings: Settings) -> dict[str, Any]:
     """The measurement; returns the results and the printed table."""
     from hopperpin import get_scenario, load_model
-    from hopperpin.gait import gait_stability
+    from hopperpin.analysis.gait import gait_stability
 
     hopper = load_model()
     cfg = get_scenario("paper")

@@ -1,6 +1,6 @@
 """Memory of a long run logged every step: is the log preallocated, what does a sample cost?
 
-The stepping loop writes into the arrays :func:`hopperpin.recording.allocate_log`
+The stepping loop writes into the arrays :func:`hopperpin.engine.recording.allocate_log`
 allocates for the whole run before the first step; the engine's threads step while
 the Python side polls them and calls the progress callback about every 50 ms. Each
 run happens in a fresh subprocess (``python -m benchmarks.bench_memory --child
@@ -13,14 +13,14 @@ DURATION LOG_EVERY``), so that peaks do not mix. The child reports:
 * ``VmData`` (the allocated heap) and ``VmRSS`` (the part of it in use) read
   from ``/proc/self/status`` at the progress callbacks during the stepping
   loop. A preallocated log shows as ``VmData`` holding the log's size (computed
-  from :data:`hopperpin.recording.LOOP_CHANNELS`) at the first callback and staying
+  from :data:`hopperpin.engine.recording.LOOP_CHANNELS`) at the first callback and staying
   flat, while ``VmRSS`` climbs as the zeroed pages of the log are first written; a
   log that grew would make ``VmData`` grow as well. A run too short for two
   callbacks inside its loop has no such reading (``n/a``).
 
 Bytes per logged sample = (peak of the long run - peak of the short run) /
 (difference in samples), against the sum of the item sizes of every channel
-in :data:`hopperpin.results.CHANNELS` (the stepped and the derived ones).
+in :data:`hopperpin.engine.results.CHANNELS` (the stepped and the derived ones).
 """
 
 from __future__ import annotations
@@ -52,7 +52,7 @@ def _status_kib(field: str) -> int:
 
 def bytes_per_sample_expected() -> int:
     """Sum over all result channels of one sample's bytes."""
-    from hopperpin.results import CHANNELS
+    from hopperpin.engine.results import CHANNELS
 
     return int(
         sum(
@@ -63,10 +63,10 @@ def bytes_per_sample_expected() -> int:
 
 
 def log_bytes(duration: float, log_every: int) -> int:
-    """Bytes :func:`hopperpin.recording.allocate_log` allocates for one such run."""
-    from hopperpin.recording import LOOP_CHANNELS, log_capacity
-    from hopperpin.results import CHANNELS
-    from hopperpin.scenarios import get_scenario
+    """Bytes :func:`hopperpin.engine.recording.allocate_log` allocates for one such run."""
+    from hopperpin.engine.recording import LOOP_CHANNELS, log_capacity
+    from hopperpin.engine.results import CHANNELS
+    from hopperpin.run.scenarios import get_scenario
 
     sim = (
         get_scenario("paper")
@@ -83,7 +83,7 @@ def log_bytes(duration: float, log_every: int) -> int:
 def child(duration: float, log_every: int) -> dict[str, Any]:
     """Run the paper scenario in this process and measure its memory."""
     from hopperpin import load_model
-    from hopperpin.scenarios import get_scenario
+    from hopperpin.run.scenarios import get_scenario
 
     hopper = load_model()
     base = get_scenario("paper")

@@ -5,7 +5,7 @@
 
    * ``RunConfig.run`` as a user calls it (logging every 10 steps, the hop record,
      the derived channels and the result);
-   * the engine alone: :class:`hopperpin.engine.CompiledBatch`'s ``run`` into a log
+   * the engine alone: :class:`hopperpin.engine.compiled.CompiledBatch`'s ``run`` into a log
      allocated beforehand, no derived channels;
    * MuJoCo's whole loop in C at dt = 1e-4 s, ``mujoco.mj_step(model, data, nstep)``
      with the PD of eq. (21) (the paper's flight gains, holding the initial joint
@@ -43,9 +43,9 @@ import numpy as np
 import pinocchio as pin
 
 from hopperpin import load_model
-from hopperpin.engine import CompiledBatch, load_engine, robot_description
-from hopperpin.model import HopperModel
-from hopperpin.recording import allocate_log
+from hopperpin.engine.compiled import CompiledBatch, load_engine, robot_description
+from hopperpin.engine.recording import allocate_log
+from hopperpin.robot.model import HopperModel
 
 from .common import (
     Settings,

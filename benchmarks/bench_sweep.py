@@ -1,4 +1,4 @@
-"""Sweeps (:mod:`hopperpin.sweep`): 1,000 runs of the paper's controller, and Dask's scaling.
+"""Sweeps (:mod:`hopperpin.sweeps.run`): 1,000 runs of the paper's controller, and Dask's scaling.
 
 1. **1,000 runs.** A 40 x 25 grid of the paper's scenario, 5 s each at its default step
    (dt = 1e-4 s, the controller at 10 kHz): desired speed 0 to 1.5 m/s against the
@@ -7,7 +7,7 @@
    line runs it, with its default executor (one worker process per core) and its journal
    in a temporary folder, spawning the workers included; the wall time of each round is
    reported against the target, 2 minutes. Alternated with it, each round times the
-   engine's floor: the first 100 of the same runs as one :class:`~hopperpin.batch.
+   engine's floor: the first 100 of the same runs as one :class:`~hopperpin.engine.batch.
    BatchSimulator` batch in this process on every core, without the sweep around it; the
    ratio of the two per-run costs is the sweep's overhead.
 2. **Dask.** The same kind of runs (64 of them, 5 s each) on a Dask cluster on this
@@ -53,7 +53,7 @@ DASK_TARGET = 1.7
 
 
 def _spec(speeds: dict[str, Any], stiffnesses: dict[str, Any]) -> Any:
-    from hopperpin.sweep_spec import sweep_spec_from_dict
+    from hopperpin.sweeps.spec import sweep_spec_from_dict
 
     return sweep_spec_from_dict(
         {
@@ -101,7 +101,7 @@ def _own_cpu() -> float:
 
 def _sweep_seconds(spec: Any, **executor: Any) -> tuple[float, float, Any]:
     """Wall time, the workers' CPU time (worker processes only) and the result."""
-    from hopperpin.sweep import run_sweep
+    from hopperpin.sweeps.run import run_sweep
 
     with tempfile.TemporaryDirectory() as folder:
         cpu0 = _children_cpu()
@@ -131,7 +131,7 @@ def _floor_seconds(spec: Any, hopper: Any, n: int) -> float:
     """The engine alone: the first n runs of ``spec`` as one batch, unlogged, every core."""
     from dataclasses import replace
 
-    from hopperpin.batch import BatchSimulator
+    from hopperpin.engine.batch import BatchSimulator
 
     configs = spec.configs[:n]
     sim = replace(configs[0].sim, log_every=configs[0].sim.n_steps)

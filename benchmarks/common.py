@@ -264,7 +264,7 @@ def us_text(stats: Stats) -> str:
 
 def paper_config(duration: float, **overrides: Any) -> Any:
     """The paper scenario for ``duration`` seconds, with further dotted-name overrides."""
-    from hopperpin.scenarios import get_scenario
+    from hopperpin.run.scenarios import get_scenario
 
     return get_scenario("paper").with_overrides({"sim.duration": duration, **overrides})
 

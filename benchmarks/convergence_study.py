@@ -41,10 +41,10 @@ if __package__ in (None, ""):  # run as a script: make the repository importable
 
 from hopperpin import HopperModel, load_model
 from hopperpin.control.passive import JointHold
+from hopperpin.engine.results import SimResult
+from hopperpin.engine.sim import simulate
 from hopperpin.params import INTEGRATORS, GroundParams, SimParams
-from hopperpin.results import SimResult
-from hopperpin.scenarios import get_scenario
-from hopperpin.sim import simulate
+from hopperpin.run.scenarios import get_scenario
 
 #: The drop-and-bounce: initial configuration (x, z, beta, theta1, theta2, theta3).
 Q0 = np.array([0.0, 0.1, 0.0, math.pi / 6, -math.pi / 3, math.pi / 6])
@@ -185,7 +185,7 @@ def _stance_rhs(
 ):
     """Continuous dynamics with both points stuck at ``anchor`` (x) on the ground.
 
-    In stick the discrete law of hopperpin.contact is the spring-damper
+    In stick the discrete law of hopperpin.world.contact is the spring-damper
     f_x = -K_t (x_H - anchor) - (D_t + dt K_t) xdot_H, f_z = -K_n z_H - D_n zdot_H.
     """
     model, data = hopper.model, hopper.create_data()

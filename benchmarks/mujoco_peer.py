@@ -1,6 +1,6 @@
 """The hopper in MuJoCo, built from the Pinocchio model: a peer for timing and cross-checks.
 
-The model is :func:`hopperpin.mjcf.to_mjcf`'s (the supported MJCF export; its
+The model is :func:`hopperpin.io.mjcf.to_mjcf`'s (the supported MJCF export; its
 module docstring derives the mapping of the paper's ground onto MuJoCo's soft
 contact and says what agreement to expect). :class:`MujocoPeer` steps it from
 Python with a hopperpin-style controller; :class:`JointPD` is a controller
@@ -19,9 +19,9 @@ from typing import Any
 import numpy as np
 
 from hopperpin.exceptions import MissingOptionalDependency
-from hopperpin.mjcf import MujocoContact, to_mjcf
-from hopperpin.model import ACTUATED_JOINTS, HopperModel
+from hopperpin.io.mjcf import MujocoContact, to_mjcf
 from hopperpin.params import GroundParams
+from hopperpin.robot.model import ACTUATED_JOINTS, HopperModel
 
 
 def import_mujoco() -> Any:
@@ -107,7 +107,7 @@ class MujocoPeer:
 
         The controller has hopperpin's interface (``reset(t, q, v)``,
         ``compute(t, q, v) -> tau``); its torques go to ``data.ctrl`` and are
-        held for ``control_decimation`` steps, as in :class:`hopperpin.sim.Simulator`.
+        held for ``control_decimation`` steps, as in :class:`hopperpin.engine.sim.Simulator`.
         States are logged into preallocated arrays every ``log_every`` steps.
 
         Returns:

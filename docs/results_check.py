@@ -21,7 +21,7 @@ Stance is the controller's phase (``phase != 0``); eq. (22) is recomputed from t
 hip kinematics at every stance step, with no load gate, and its margin is taken against
 the logged heel and toe. Hop figures (travel, margins while both points bear, speeds)
 come from the engine's record of every step (``result.hops``, read by
-:func:`hopperpin.metrics.hop_metrics`).
+:func:`hopperpin.analysis.metrics.hop_metrics`).
 
 Usage (from the repository root; about 10 s, one 20 s run takes about 1 s)::
 
@@ -45,8 +45,8 @@ if __package__ in (None, ""):  # run as a script: make the repository importable
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from hopperpin import get_scenario
-from hopperpin.metrics import HopMetrics, hop_metrics
-from hopperpin.results import SimResult
+from hopperpin.analysis.metrics import HopMetrics, hop_metrics
+from hopperpin.engine.results import SimResult
 
 #: tests/test_control.py's bound on |beta| at touchdown [rad].
 BETA_TEST_BOUND = 0.005

@@ -2,9 +2,9 @@
 
 Runs the six sweeps of ``configs/sweeps/`` (``push``, ``steps``, ``steps_foothold``,
 ``slope``, ``slope_foothold``, ``rough``; 558 runs, about two minutes on two cores) with
-:func:`hopperpin.sweep.run_sweep` into ``out/sweeps/<name>/`` (resumed if already there),
-prints what each shows (:mod:`hopperpin.robustness`) and draws them as one figure
-(:func:`hopperpin.robustness_plots.robustness_figure`) into ``docs/figures/robustness.png``.
+:func:`hopperpin.sweeps.run.run_sweep` into ``out/sweeps/<name>/`` (resumed if already there),
+prints what each shows (:mod:`hopperpin.sweeps.robustness`) and draws them as one figure
+(:func:`hopperpin.figures.robustness.robustness_figure`) into ``docs/figures/robustness.png``.
 Each sweep's own heat maps are in its folder (``sweep_outcome.png``).
 
 Usage (from the repository root)::
@@ -19,11 +19,11 @@ import argparse
 import math
 from pathlib import Path
 
-from hopperpin.plots import save_figure
-from hopperpin.robustness import survival_rate, survived_range
-from hopperpin.robustness_plots import PANELS, robustness_figure
-from hopperpin.sweep import run_sweep
-from hopperpin.sweep_spec import load_sweep_spec
+from hopperpin.figures.paper import save_figure
+from hopperpin.sweeps.robustness import survival_rate, survived_range
+from hopperpin.figures.robustness import PANELS, robustness_figure
+from hopperpin.sweeps.run import run_sweep
+from hopperpin.sweeps.spec import load_sweep_spec
 
 ROOT = Path(__file__).resolve().parent.parent
 

@@ -38,7 +38,7 @@ def features(obs: np.ndarray, target_speed: float, apex_height: float, chain: ob
 
 def evaluate(envs, thetas: np.ndarray, seed: int, target_speed: float, apex_height: float):
     """One episode of each policy (rows of thetas, one per sub-environment): the returns."""
-    from hopperpin.control.kinematics import Chain
+    from hopperpin.robot.chain import Chain
 
     chain = Chain(envs.unwrapped.core.hopper)
     n, k = len(thetas), envs.single_action_space.shape[0]
@@ -70,7 +70,7 @@ def main(argv: list[str] | None = None) -> int:
     import gymnasium as gym
 
     import hopperpin.envs  # noqa: F401  (registers the environments)
-    from hopperpin.scenarios import get_scenario
+    from hopperpin.run.scenarios import get_scenario
 
     cfg = get_scenario("paper")
     envs = gym.make_vec(

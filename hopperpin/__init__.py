@@ -4,28 +4,37 @@ Models, simulates, controls and shows the mechanism of *Modeling and Control of
 a One-Legged Hopping Mechanism* ([Paper]); equation numbers in docstrings refer
 to it. The main entry points:
 
-* :func:`~hopperpin.model.load_model` -> :class:`~hopperpin.model.HopperModel`
+* :func:`~hopperpin.robot.model.load_model` -> :class:`~hopperpin.robot.model.HopperModel`
   (the URDF in Pinocchio);
-* :mod:`hopperpin.dynamics` (M, h, G, Jacobians, energies, eqs. (14)-(20));
-* :class:`~hopperpin.sim.Simulator` / :func:`~hopperpin.sim.simulate` ->
-  :class:`~hopperpin.results.SimResult`;
+* :mod:`hopperpin.robot.dynamics` (M, h, G, Jacobians, energies, eqs. (14)-(20));
+* :class:`~hopperpin.engine.sim.Simulator` / :func:`~hopperpin.engine.sim.simulate` ->
+  :class:`~hopperpin.engine.results.SimResult`;
 * :class:`~hopperpin.control.hopping.HoppingController` (Section III) and the
   parameter objects :class:`~hopperpin.params.GroundParams` (with the ground's shape,
   :class:`~hopperpin.params.GroundProfile`), :class:`~hopperpin.params.ControllerParams`,
   :class:`~hopperpin.params.SimParams`, and the pushes on the body,
   :class:`~hopperpin.params.Push`;
-* :func:`~hopperpin.scenarios.get_scenario` -> :class:`~hopperpin.scenarios.RunConfig`
-  (changed by dotted field name with :meth:`~hopperpin.scenarios.RunConfig.with_overrides`),
-  :func:`~hopperpin.config.load_config` (TOML);
-* :func:`~hopperpin.metrics.hop_metrics` (per-hop figures); :mod:`hopperpin.plots`
+* :func:`~hopperpin.run.scenarios.get_scenario` -> :class:`~hopperpin.run.scenarios.RunConfig`
+  (changed by dotted field name with :meth:`~hopperpin.run.scenarios.RunConfig.with_overrides`),
+  :func:`~hopperpin.run.config.load_config` (TOML);
+* :func:`~hopperpin.analysis.metrics.hop_metrics` (per-hop figures); :mod:`hopperpin.figures.paper`
   and :mod:`hopperpin.viz` (matplotlib and meshcat, imported only when used).
 """
 
 from __future__ import annotations
 
-from .config import dump_config, load_config
-from .control import FlightPlan, HeldTorque, HoppingController, JointHold, Phase, ZeroTorque
-from .exceptions import (
+from hopperpin.analysis.metrics import HopMetrics, hop_metrics
+from hopperpin.control import (
+    FlightPlan,
+    HeldTorque,
+    HoppingController,
+    JointHold,
+    Phase,
+    ZeroTorque,
+)
+from hopperpin.engine.results import SimResult
+from hopperpin.engine.sim import Simulator, simulate
+from hopperpin.exceptions import (
     ConfigError,
     EngineUnavailable,
     FrameNotFound,
@@ -36,12 +45,16 @@ from .exceptions import (
     ResultsFormatError,
     StiffnessWarning,
 )
-from .metrics import HopMetrics, hop_metrics
-from .model import COORDINATE_NAMES, HopperModel, default_urdf_path, load_model
-from .params import ControllerParams, GroundParams, GroundProfile, Push, SimParams
-from .results import SimResult
-from .scenarios import SCENARIOS, InitialState, RunConfig, check_step_size, get_scenario
-from .sim import Simulator, simulate
+from hopperpin.params import ControllerParams, GroundParams, GroundProfile, Push, SimParams
+from hopperpin.robot.model import COORDINATE_NAMES, HopperModel, default_urdf_path, load_model
+from hopperpin.run.config import dump_config, load_config
+from hopperpin.run.scenarios import (
+    SCENARIOS,
+    InitialState,
+    RunConfig,
+    check_step_size,
+    get_scenario,
+)
 
 __version__ = "0.1.0"
 

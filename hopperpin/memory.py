@@ -15,7 +15,7 @@ import os
 from pathlib import Path
 from typing import Any
 
-from .exceptions import ParameterError, format_value
+from hopperpin.exceptions import ParameterError, format_value
 
 
 def available_memory() -> int | None:

@@ -14,7 +14,7 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any, get_type_hints
 
-from .exceptions import ParameterError, did_you_mean, format_value, type_name
+from hopperpin.exceptions import ParameterError, did_you_mean, format_value, type_name
 
 #: Time-stepping schemes of :class:`SimParams`.
 INTEGRATORS: tuple[str, ...] = ("semi_implicit_euler", "linearly_implicit_euler", "midpoint")
@@ -60,7 +60,7 @@ def field_kinds(cls: type) -> dict[str, str]:
     This, with each field's metadata (``unit``, ``minimum``, ``strict``,
     ``maximum``, ``optional``, ``choices``), is the one schema of the parameters:
     :func:`validate_fields` checks against it, and configuration files and
-    overrides (:meth:`hopperpin.scenarios.RunConfig.with_overrides`) go through it.
+    overrides (:meth:`hopperpin.run.scenarios.RunConfig.with_overrides`) go through it.
     """
     hints = get_type_hints(cls)
     kinds: dict[str, str] = {}
@@ -171,7 +171,7 @@ class GroundProfile:
       ``wavelength``, each uniform in [-amplitude, amplitude] (seeded), 0 at both ends.
 
     Beyond its ends the profile goes on as its end segments do. The contact law on it is in
-    :mod:`hopperpin.terrain` and docs/terrain.md.
+    :mod:`hopperpin.world.terrain` and docs/terrain.md.
     """
 
     kind: str = _choice("flat", PROFILE_KINDS)
@@ -347,7 +347,7 @@ class ControllerParams:
     flight_feedforward: bool = True
     """If True (the default), the flight servo adds to the PD of eq. (21) the torques that
     give the joints the reference's own acceleration, from the floating robot's inverse
-    dynamics (``hopperpin.dynamics.flight_joint_torques``); with K_p = 100 alone the leg
+    dynamics (``hopperpin.robot.dynamics.flight_joint_torques``); with K_p = 100 alone the leg
     lags the landing's ground-speed match by centimetres. If False, eq. (21) alone."""
     zmp_control: bool = True
     """If True (the default), the stance force is aimed so that the ZMP of eq. (22) follows

@@ -1,6 +1,6 @@
 """The spring-mass runner's band of self-stable angles of attack, and independent checks.
 
-Functions for ``tests/test_stability.py`` that apply :mod:`hopperpin.stability` to
+Functions for ``tests/test_stability.py`` that apply :mod:`hopperpin.analysis.stability` to
 the apex map of :mod:`slip_reference`, plus two estimates of the multiplier that
 do not use it (a tight-tolerance Richardson difference and the decay of a small
 perturbation over many strides) and a test for the existence of a fixed point
@@ -20,7 +20,7 @@ import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 from slip_reference import SpringMassRunner, reference_energy
 
-from hopperpin.stability import (
+from hopperpin.analysis.stability import (
     FixedPointResult,
     FloquetResult,
     find_fixed_point,
@@ -115,7 +115,7 @@ def independent_fixed_point(runner: SpringMassRunner, energy: float, guess: floa
 def map_noise(apex_map, y: float, spacing: float = 1e-6, points: int = 17) -> float:
     """The standard deviation of the map's values about a quartic fitted over
     ``points`` heights ``spacing`` [m] apart around ``y``: its noise, measured
-    without :mod:`hopperpin.stability` (the fit's own smooth error is below 1e-20 m).
+    without :mod:`hopperpin.analysis.stability` (the fit's own smooth error is below 1e-20 m).
     """
     offsets = spacing * (np.arange(points) - points // 2)
     values = np.array([apex_map(np.array([y + d]))[0] for d in offsets])

@@ -1,13 +1,13 @@
 """The package's shape: its public names, its import layers, its lazy imports.
 
-The layers, lowest first (``LAYERS``): a module imports only from layers below
-its own, or from its own layer where ``ALLOWED`` says so, and the import graph
-has no cycle. Every import counts: at module level, inside functions (the lazy
-ones) and under ``TYPE_CHECKING``. Within the layers, the contact law is plain
-numpy and knows nothing of Pinocchio; controllers sense the robot through its
-kinematics and never read the simulator's ground state; the simulator is the
-one place where dynamics, contact and control meet; matplotlib and meshcat are
-imported only inside the functions that draw.
+The layers, lowest first (``LAYERS``), are the package's folders: a module imports
+only from the folders below its own and from its own, the flat modules beside the
+folders are the foundations, and the import graph has no cycle. Every import counts:
+at module level, inside functions (the lazy ones) and under ``TYPE_CHECKING``. Within
+the layers, the contact law is plain numpy and knows nothing of Pinocchio;
+controllers sense the robot through its kinematics and never read the simulator's
+ground state; the engine is the one place where dynamics, contact and control meet;
+matplotlib and meshcat are imported only inside the functions that draw.
 """
 
 from __future__ import annotations
@@ -23,120 +23,34 @@ import hopperpin
 
 PACKAGE = Path(hopperpin.__file__).parent
 
-#: The layers, lowest first. ``files`` and ``exceptions`` are the foundations every
-#: layer may use; ``control.*`` and ``viz.*`` count as ``control`` and ``viz``.
-LAYERS: list[tuple[str, set[str]]] = [
-    ("foundations", {"exceptions", "files", "memory", "outputs"}),
-    ("params", {"params"}),
-    ("model", {"model"}),
-    ("dynamics | contact | terrain | zmp", {"dynamics", "contact", "terrain", "zmp"}),
-    ("control", {"control"}),
-    (
-        "engine",
-        {
-            "results",
-            "hops",
-            "derived",
-            "integrators",
-            "pushes",
-            "recording",
-            "reference",
-            "engine",
-            "sim",
-            "batch",
-            "scenarios",
-            "config",
-        },
-    ),
-    (
-        "analysis",
-        {"metrics", "stability", "gait", "sweep_spec", "sweep_table", "sweep"} | {"robustness"},
-    ),
-    ("plots | viz", {"plots", "viz", "mjcf", "sweep_plots", "robustness_plots"}),
-    ("envs", {"envs"}),
-    ("cli", {"cli"}),
+#: The layers, lowest first: each folder of the package is one row, and the flat modules
+#: beside them are the foundations every layer may use. A module imports only from the
+#: layers below its own and from its own folder; ``UPWARD`` lists the exceptions.
+LAYERS: list[tuple[str, str]] = [
+    ("foundations", "the flat modules: errors, safe files, memory checks, parameters"),
+    ("robot", "the model from the URDF, its dynamics, the leg chain, the ZMP"),
+    ("world", "the ground contact law, the ground's shape, the pushes"),
+    ("control", "the controllers, what they sense, and their registry"),
+    ("engine", "integrators, the reference and the compiled front, recording, results"),
+    ("run", "a run's configuration, overrides, TOML, the scenarios"),
+    ("analysis", "per-hop metrics, return maps, fixed points and multipliers"),
+    ("sweeps", "many runs into one table, robustness maps"),
+    ("figures", "matplotlib figures"),
+    ("io", "files for other tools and a run's output folder"),
+    ("viz", "the meshcat scene, the HTML replay, the live viewer"),
+    ("envs", "Gymnasium environments"),
+    ("cli", "the command line"),
 ]
-LAYER_OF = {module: rank for rank, (_, modules) in enumerate(LAYERS) for module in modules}
-
-#: module -> the hopperpin modules it may import. Finer than the layers: an edge
-#: within a layer is allowed only here (the 3-D view follows the figures' colours,
-#: so viz reads them from plots, never the other way round).
-ALLOWED: dict[str, set[str]] = {
+LAYER_NAMES = [name for name, _ in LAYERS]
+#: The flat modules (the foundations) and what each may import.
+FOUNDATIONS: dict[str, set[str]] = {
     "exceptions": set(),
     "files": set(),
-    "params": {"exceptions"},
-    "model": {"exceptions"},
-    "dynamics": {"exceptions", "model"},
-    "contact": {"params"},
-    "terrain": {"params"},
     "memory": {"exceptions"},
-    "outputs": set(),
-    "control": {"control", "dynamics", "model", "params", "exceptions", "terrain"},
-    "results": {"exceptions", "files", "hops", "model", "params"},
-    "hops": {"control", "model", "zmp"},
-    "derived": {"control", "model", "params", "zmp"},
-    "integrators": {"contact", "control", "pushes", "terrain"},
-    "pushes": {"control", "params"},
-    "recording": {"control", "derived", "exceptions", "model", "params", "results"},
-    "reference": {"contact", "control", "hops", "integrators", "model", "params", "recording"}
-    | {"pushes", "terrain"},
-    "engine": {"control", "exceptions", "hops", "model", "params", "recording", "terrain"},
-    "sim": {"control", "engine", "exceptions", "model", "params", "recording", "reference"}
-    | {"results"},
-    "batch": {"control", "engine", "exceptions", "model", "params", "recording", "reference"}
-    | {"results", "sim"},
-    "scenarios": {"control", "exceptions", "model", "params", "results", "sim"},
-    "config": {"exceptions", "model", "params", "scenarios"},
-    "mjcf": {"exceptions", "model", "params", "results"},
-    "zmp": set(),
-    "metrics": {"control", "hops", "results", "zmp"},
-    "stability": {"exceptions"},
-    "gait": {"control", "engine", "exceptions", "model", "recording", "scenarios", "stability"},
-    "sweep_spec": {"config", "exceptions", "scenarios"},
-    "sweep_table": {"exceptions", "files", "metrics", "results", "scenarios"},
-    "sweep": {"batch", "exceptions", "files", "gait", "model", "scenarios"}
-    | {"sweep_spec", "sweep_table"},
-    "sweep_plots": {"exceptions", "plots", "sweep"},
-    "robustness": {"exceptions", "sweep"},
-    "robustness_plots": {"robustness", "sweep"},
-    "plots": {"control", "exceptions", "files", "model", "results", "terrain", "zmp"},
-    "viz": {"viz", "exceptions", "files", "model", "results", "plots", "terrain"},
-    "envs": {
-        "envs",
-        "config",
-        "control",
-        "engine",
-        "exceptions",
-        "model",
-        "params",
-        "recording",
-        "results",
-        "scenarios",
-        "terrain",
-        "viz",
-    },
-    "cli": {
-        "cli",
-        "config",
-        "exceptions",
-        "files",
-        "gait",
-        "memory",
-        "metrics",
-        "mjcf",
-        "model",
-        "outputs",
-        "params",
-        "plots",
-        "results",
-        "scenarios",
-        "sweep",
-        "sweep_plots",
-        "sweep_spec",
-        "sweep_table",
-        "viz",
-    },
+    "params": {"exceptions"},
 }
+#: At most this many modules flat in hopperpin/ (``__init__`` and ``__main__`` included).
+MAX_FLAT_MODULES = 12
 
 #: Imports that go up the layers, each with its reason, so that none can be added unseen
 #: (there are none: a module imports only from the layers below its own).
@@ -158,9 +72,19 @@ VIZ_ALLOWED: dict[str, set[str]] = {
 }
 
 
+def _layer(parts: tuple[str, ...] | list[str]) -> str:
+    """The layer of a module given as dotted parts below hopperpin."""
+    if not parts:
+        return "foundations"
+    head = parts[0]
+    if head in FOUNDATIONS or head in ("__init__", "__main__", "_engine"):
+        return "foundations"
+    return head
+
+
 def _module_name(path: Path) -> str:
-    """The layer-table name of a package file (the sub-package for control/ and viz/)."""
-    return path.relative_to(PACKAGE).with_suffix("").parts[0]
+    """The layer of a package file: its folder, or ``foundations`` for a flat module."""
+    return _layer(_dotted(path))
 
 
 def _dotted(path: Path) -> list[str]:
@@ -247,31 +171,29 @@ def _imports(path: Path, source: str | None = None) -> tuple[set[tuple[str, ...]
         else:
             up = node.level - 1
             base = package[: len(package) - up] + (node.module.split(".") if node.module else [])
-        if node.module is None or not base:
-            # ``from . import x``: x is a module of that package, or a name of its __init__.
-            for alias in node.names:
-                candidate = PACKAGE.joinpath(*base, alias.name)
-                is_module = candidate.with_suffix(".py").is_file() or candidate.is_dir()
-                internal.add((*base, alias.name) if is_module else tuple(base))
-        else:
-            internal.add(tuple(base))
+        # ``from pkg import x``: x is a module of that package, or a name of its module.
+        for alias in node.names:
+            candidate = PACKAGE.joinpath(*base, alias.name)
+            is_module = candidate.with_suffix(".py").is_file() or candidate.is_dir()
+            internal.add((*base, alias.name) if is_module else tuple(base))
     return {p for p in internal if p}, external
 
 
 def _modules():
+    """(dotted name, path) of every module of the package."""
     for path in sorted(PACKAGE.rglob("*.py")):
-        name = _module_name(path)
-        if name in ("__init__", "__main__"):
+        parts = _dotted(path)
+        if not parts or parts == ["__main__"]:
             continue
-        yield name, path
+        yield ".".join(parts), path
 
 
 def _graph() -> dict[str, set[str]]:
-    """module -> the hopperpin modules it imports (layer-table names), over the package."""
-    graph: dict[str, set[str]] = {}
-    for name, path in _modules():
+    """layer -> the layers its modules import, over the package."""
+    graph: dict[str, set[str]] = {name: set() for name in LAYER_NAMES}
+    for _, path in _modules():
         internal, _ = _imports(path)
-        graph.setdefault(name, set()).update(p[0] for p in internal)
+        graph[_module_name(path)].update(_layer(p) for p in internal)
     for name in graph:
         graph[name].discard(name)
     return graph
@@ -303,39 +225,52 @@ def _cycle(graph: dict[str, set[str]]) -> list[str] | None:
 @pytest.mark.parametrize(("name", "path"), list(_modules()), ids=lambda x: str(x))
 def test_layers(name: str, path: Path) -> None:
     internal, external = _imports(path)
-    assert name in ALLOWED, f"{path}: add it to the layer table"
-    extra = {p[0] for p in internal} - ALLOWED[name] - {name}
-    assert not extra, f"{path} imports {sorted(extra)}, outside its layer"
-    heavy = {m for m in external & set(HEAVY) if HEAVY_HOME.get(m) != name}
+    layer = _module_name(path)
+    assert layer in LAYER_NAMES, f"{path}: its folder {layer!r} is not a row of LAYERS"
+    rank = LAYER_NAMES.index(layer)
+    if layer == "foundations" and name in FOUNDATIONS:
+        extra = {p[0] for p in internal} - FOUNDATIONS[name] - {name}
+        assert not extra, (
+            f"{path} imports {sorted(extra)}: a foundation imports only {FOUNDATIONS[name]}"
+        )
+    for target in internal:
+        other = _layer(target)
+        if other == layer or (layer, other) in UPWARD:
+            continue
+        assert LAYER_NAMES.index(other) < rank, (
+            f"{path} ({layer}) imports hopperpin.{'.'.join(target)} ({other}), "
+            "a layer above its own"
+        )
+    heavy = {m for m in external & set(HEAVY) if HEAVY_HOME.get(m) != layer}
     assert not heavy, f"{path} imports {sorted(heavy)} at module level; import it lazily"
 
 
-def test_the_layer_table_goes_down_the_layers() -> None:
-    assert set(ALLOWED) <= set(LAYER_OF), set(ALLOWED) - set(LAYER_OF)
-    for module, allowed in ALLOWED.items():
-        for other in allowed - {module}:
-            if (module, other) in UPWARD:
-                assert LAYER_OF[other] > LAYER_OF[module], f"{module} -> {other} is not upward"
-                continue
-            assert LAYER_OF[other] <= LAYER_OF[module], (
-                f"{module} ({LAYERS[LAYER_OF[module]][0]}) may not import "
-                f"{other} ({LAYERS[LAYER_OF[other]][0]})"
-            )
+def test_every_folder_is_a_layer_and_few_modules_are_flat() -> None:
+    folders = {p.name for p in PACKAGE.iterdir() if p.is_dir() and (p / "__init__.py").exists()}
+    assert folders == set(LAYER_NAMES) - {"foundations"}, folders ^ (
+        set(LAYER_NAMES) - {"foundations"}
+    )
+    flat = sorted(p.stem for p in PACKAGE.glob("*.py"))
+    assert len(flat) <= MAX_FLAT_MODULES, flat
+    assert set(flat) - {"__init__", "__main__"} == set(FOUNDATIONS), flat
 
 
 def test_upward_imports_are_the_listed_ones_and_still_there() -> None:
     graph = _graph()
-    upward = {(a, b) for a, targets in graph.items() for b in targets if LAYER_OF[b] > LAYER_OF[a]}
+    rank = {name: i for i, name in enumerate(LAYER_NAMES)}
+    upward = {(a, b) for a, targets in graph.items() for b in targets if rank[b] > rank[a]}
     assert upward == set(UPWARD), (
         f"new upward imports: {sorted(upward - set(UPWARD))}; "
         f"gone (remove them from UPWARD): {sorted(set(UPWARD) - upward)}"
     )
 
 
-def test_no_import_cycle_but_through_the_listed_upward_imports() -> None:
-    graph = _graph()
-    for a, b in UPWARD:
-        graph[a].discard(b)
+def test_no_import_cycle_between_modules() -> None:
+    graph: dict[str, set[str]] = {}
+    for name, path in _modules():
+        internal, _ = _imports(path)
+        graph[name] = {".".join(p) for p in internal} - {name}
+    # An import of a package is an import of its __init__; a cycle through one counts.
     assert _cycle(graph) is None, f"import cycle: {' -> '.join(_cycle(graph) or [])}"
 
 
@@ -350,11 +285,11 @@ def test_imports_inside_functions_and_type_checking_blocks_are_read() -> None:
         "if TYPE_CHECKING:\n    from .results import SimResult\n    import numpy\n"
         "def f():\n    from .plots import fig6\n    import hopperpin.viz.scene\n"
         "    import matplotlib\n"
-        "class C:\n    import json\n    def g(self):\n        from . import metrics\n"
+        "class C:\n    import json\n    def g(self):\n        from . import params\n"
         "    h = lambda: __import__('x')\n"
     )
     internal, external = _imports(PACKAGE / "probe.py", source)
-    assert internal == {("results",), ("plots",), ("viz", "scene"), ("metrics",)}
+    assert internal == {("results",), ("plots",), ("viz", "scene"), ("params",)}
     assert external == {"typing", "json"}  # matplotlib only inside f, numpy for type checking
     nested, _ = _imports(
         PACKAGE / "control" / "probe.py", "from ..params import X\nfrom . import base\n"
@@ -373,7 +308,7 @@ def test_viz_modules_keep_their_order() -> None:
 
 
 def test_contact_law_knows_nothing_of_pinocchio() -> None:
-    _, external = _imports(PACKAGE / "contact.py")
+    _, external = _imports(PACKAGE / "world" / "contact.py")
     assert "pinocchio" not in external
 
 
@@ -385,7 +320,7 @@ def test_every_exported_name_resolves() -> None:
 
 def test_importing_the_package_and_cli_pulls_no_heavy_dependency() -> None:
     code = (
-        "import sys, hopperpin, hopperpin.cli, hopperpin.plots, hopperpin.viz;"
+        "import sys, hopperpin, hopperpin.cli, hopperpin.figures.paper, hopperpin.viz;"
         f"print([m for m in {HEAVY!r} if m in sys.modules])"
     )
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)

@@ -1,6 +1,6 @@
 """The batched simulator against single runs, hopper by hopper.
 
-Reference: :class:`hopperpin.sim.Simulator` run alone with the same controller
+Reference: :class:`hopperpin.engine.sim.Simulator` run alone with the same controller
 parameters, ground and initial state, and the readable reference engine for the same
 batch. The batch steps each hopper with the same engine, on its own thread or not, so
 every channel must be equal bit for bit: the tolerance is zero.
@@ -16,14 +16,14 @@ import pytest
 from test_engine import NaNAfter, assert_identical
 
 from hopperpin import HopperModel, ParameterError
-from hopperpin.batch import BatchSimulator
 from hopperpin.control.hopping import HoppingController
 from hopperpin.control.passive import JointHold, ZeroTorque
-from hopperpin.engine import default_num_threads
+from hopperpin.engine.batch import BatchSimulator
+from hopperpin.engine.compiled import default_num_threads
+from hopperpin.engine.results import CHANNELS, SimResult
+from hopperpin.engine.sim import Simulator
 from hopperpin.params import GroundParams, SimParams
-from hopperpin.results import CHANNELS, SimResult
-from hopperpin.scenarios import get_scenario
-from hopperpin.sim import Simulator
+from hopperpin.run.scenarios import get_scenario
 
 SPEEDS = (1.0, 0.0, 0.5, 1.5)
 NORMAL_STIFFNESS = (5.0e4, 3.0e4, 8.0e4, 5.0e4)

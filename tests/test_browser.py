@@ -22,8 +22,8 @@ import numpy as np
 import pytest
 
 from hopperpin import viz
-from hopperpin.results import SimResult
-from hopperpin.scenarios import get_scenario
+from hopperpin.engine.results import SimResult
+from hopperpin.run.scenarios import get_scenario
 
 pytestmark = pytest.mark.browser
 
@@ -214,7 +214,7 @@ def test_the_view_fills_every_third_of_the_frame(
     assert drawn.mean() > 0.08, drawn.mean()
 
 
-#: The push arrow's colour (hopperpin.plots.PUSH_COLOR), as 8-bit RGB.
+#: The push arrow's colour (hopperpin.figures.paper.PUSH_COLOR), as 8-bit RGB.
 _PUSH_RGB = np.array([0xC5, 0x1B, 0x7D])
 
 
@@ -229,7 +229,7 @@ def test_the_push_arrow_shows_while_the_push_acts(chromium: str, tmp_path: Path)
     """The push scenario up to its first push (50 N forward for 0.1 s from hop 6's flight):
     the arrow's colour is drawn in the middle of the push and gone 0.1 s after it, and the
     page runs without errors."""
-    from hopperpin.plots import PUSH_COLOR, push_intervals
+    from hopperpin.figures.paper import PUSH_COLOR, push_intervals
 
     assert "#" + "".join(f"{c:02x}" for c in _PUSH_RGB) == PUSH_COLOR
     cfg = get_scenario("push").with_overrides({"sim.duration": 2.9, "sim.log_every": 10})

@@ -9,8 +9,8 @@ import numpy as np
 import pytest
 
 from hopperpin import cli
-from hopperpin.results import SimResult
-from hopperpin.scenarios import get_scenario
+from hopperpin.engine.results import SimResult
+from hopperpin.run.scenarios import get_scenario
 
 FIGURE_STEMS = (
     "fig06_trajectories",
@@ -558,7 +558,7 @@ def test_parameter_error_from_the_run_exits_2_in_one_line(
 ) -> None:
     """A size check inside the run (a ParameterError naming the field) is bad input."""
     from hopperpin import ParameterError
-    from hopperpin.scenarios import RunConfig
+    from hopperpin.run.scenarios import RunConfig
 
     def too_big(self: RunConfig, *args: object, **kwargs: object) -> None:
         raise ParameterError(
@@ -577,7 +577,7 @@ def test_parameter_error_from_the_run_exits_2_in_one_line(
 def test_memory_error_is_one_line_not_a_traceback(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    from hopperpin.scenarios import RunConfig
+    from hopperpin.run.scenarios import RunConfig
 
     def out_of_memory(self: RunConfig, *args: object, **kwargs: object) -> None:
         raise MemoryError("Unable to allocate 7.28 TiB for an array with shape (1000000000001,)")

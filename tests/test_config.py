@@ -10,11 +10,11 @@ from pathlib import Path
 
 import pytest
 
-import hopperpin.config
+import hopperpin.run.config
 from hopperpin import ConfigError, ParameterError, StiffnessWarning, default_urdf_path
-from hopperpin.config import dump_config, load_config
 from hopperpin.params import ControllerParams, FlightPlan, GroundParams, SimParams
-from hopperpin.scenarios import (
+from hopperpin.run.config import dump_config, load_config
+from hopperpin.run.scenarios import (
     SCENARIOS,
     InitialState,
     RunConfig,
@@ -26,8 +26,8 @@ from hopperpin.scenarios import (
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
 REGENERATE = (
-    'regenerate it with: python -c "from hopperpin.config import dump_config; '
-    "from hopperpin.scenarios import get_scenario; print(dump_config(get_scenario('{name}')))\""
+    'regenerate it with: python -c "from hopperpin.run.config import dump_config; '
+    "from hopperpin.run.scenarios import get_scenario; print(dump_config(get_scenario('{name}')))\""
 )
 
 
@@ -354,7 +354,7 @@ def test_not_utf8(tmp_path: Path) -> None:
 
 
 def test_module_docstring_example_loads(tmp_path: Path) -> None:
-    doc = hopperpin.config.__doc__
+    doc = hopperpin.run.config.__doc__
     example = textwrap.dedent(doc.split("::\n\n", 1)[1].split("\n\nThe tables", 1)[0])
     (tmp_path / "urdf").mkdir()
     (tmp_path / "configs").mkdir()

@@ -22,8 +22,8 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
-from hopperpin.contact import ContactMode, ContactPoint, GroundContact, static_penetration
 from hopperpin.params import GroundParams
+from hopperpin.world.contact import ContactMode, ContactPoint, GroundContact, static_penetration
 
 GROUND = GroundParams()
 K_n, D_n = GROUND.normal_stiffness, GROUND.normal_damping

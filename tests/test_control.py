@@ -12,10 +12,10 @@ import math
 import numpy as np
 import pytest
 
-from hopperpin.control.kinematics import leg_inverse_kinematics
-from hopperpin.metrics import hop_metrics
+from hopperpin.analysis.metrics import hop_metrics
+from hopperpin.control.sensing import leg_inverse_kinematics
 from hopperpin.params import ControllerParams, SimParams
-from hopperpin.scenarios import get_scenario
+from hopperpin.run.scenarios import get_scenario
 
 #: Foot parallel to the ground at touchdown: |beta| below this [rad] (0.3 degree).
 BETA_TOUCHDOWN_BOUND = 0.005

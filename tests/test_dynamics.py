@@ -20,8 +20,8 @@ import pytest
 from scipy.integrate import solve_ivp
 
 from hopperpin import HopperModel
-from hopperpin import dynamics as dyn
 from hopperpin.exceptions import ParameterError
+from hopperpin.robot import dynamics as dyn
 
 T = lr.PAPER_TABLE
 N_STATES = 50

@@ -1,7 +1,7 @@
 """The compiled engine against the readable reference, channel by channel.
 
-Reference: :mod:`hopperpin.reference` with :mod:`hopperpin.integrators`,
-:mod:`hopperpin.contact` and :mod:`hopperpin.control`, in Python. The engine
+Reference: :mod:`hopperpin.engine.reference` with :mod:`hopperpin.engine.integrators`,
+:mod:`hopperpin.world.contact` and :mod:`hopperpin.control`, in Python. The engine
 (``src/``) performs the same floating-point operations in the same order (no
 fused multiply-adds, the same Pinocchio binaries, the same libm), so every channel,
 event, status and message must be equal bit for bit: the tolerance is zero.
@@ -17,11 +17,11 @@ import pytest
 
 from hopperpin import HopperModel
 from hopperpin.control.passive import HeldTorque, JointHold, ZeroTorque
-from hopperpin.engine import load_engine, robot_description
+from hopperpin.engine.compiled import load_engine, robot_description
+from hopperpin.engine.results import SimResult
+from hopperpin.engine.sim import Simulator
 from hopperpin.params import GroundParams, SimParams
-from hopperpin.results import SimResult
-from hopperpin.scenarios import get_scenario
-from hopperpin.sim import Simulator
+from hopperpin.run.scenarios import get_scenario
 
 
 def assert_identical(a: SimResult, b: SimResult) -> None:

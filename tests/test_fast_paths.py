@@ -13,12 +13,12 @@ import numpy as np
 import pinocchio as pin
 import pytest
 
-from hopperpin import dynamics
-from hopperpin.contact import GroundContact
-from hopperpin.control.kinematics import LegSensor
 from hopperpin.control.passive import JointHold
+from hopperpin.control.sensing import LegSensor
+from hopperpin.engine.sim import Simulator
 from hopperpin.params import GroundParams, SimParams
-from hopperpin.sim import Simulator
+from hopperpin.robot import dynamics
+from hopperpin.world.contact import GroundContact
 
 LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 #: Same quantities by two exact routes: agreement to rounding.

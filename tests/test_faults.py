@@ -20,14 +20,14 @@ from hopperpin import (
     StiffnessWarning,
     load_model,
 )
-from hopperpin.config import load_config
 from hopperpin.control.base import Phase
 from hopperpin.control.passive import JointHold
+from hopperpin.engine.results import FORMAT_VERSION, SimResult
+from hopperpin.engine.sim import simulate
 from hopperpin.files import atomic_write
-from hopperpin.model import HopperModel, default_urdf_path
-from hopperpin.results import FORMAT_VERSION, SimResult
-from hopperpin.scenarios import InitialState, get_scenario
-from hopperpin.sim import simulate
+from hopperpin.robot.model import HopperModel, default_urdf_path
+from hopperpin.run.config import load_config
+from hopperpin.run.scenarios import InitialState, get_scenario
 
 URDF = default_urdf_path().read_text(encoding="utf-8")
 

@@ -1,4 +1,4 @@
-"""The hopper's return map at the apex (hopperpin.gait) against the ordinary engine.
+"""The hopper's return map at the apex (hopperpin.analysis.gait) against the ordinary engine.
 
 The references are independent of the map and of the central differences:
 
@@ -27,12 +27,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from hopperpin.cli import main
-from hopperpin.control.hopping import MEMORY_FIELDS
-from hopperpin.control.kinematics import Chain
-from hopperpin.engine import CompiledBatch
-from hopperpin.exceptions import ParameterError
-from hopperpin.gait import (
+from hopperpin.analysis.gait import (
     DEFAULT_STEP,
     IGNORED_MEMORY,
     STATE_COORDINATES,
@@ -41,8 +36,13 @@ from hopperpin.gait import (
     return_map,
     settle,
 )
-from hopperpin.scenarios import get_scenario
-from hopperpin.stability import floquet_multipliers
+from hopperpin.analysis.stability import floquet_multipliers
+from hopperpin.cli import main
+from hopperpin.control.hopping import MEMORY_FIELDS
+from hopperpin.engine.compiled import CompiledBatch
+from hopperpin.exceptions import ParameterError
+from hopperpin.robot.chain import Chain
+from hopperpin.run.scenarios import get_scenario
 
 #: Hops over which a decay is fitted (the first apex after the start is hop 1).
 DECAY_HOPS = slice(1, 21)

@@ -1,7 +1,7 @@
 """The hop record of a run, from every step, and the engine's apexes and restarts.
 
 References: the hop figures computed again from the logged samples alone
-(:func:`hopperpin.metrics.hops_from_samples`, vectorised, independent of the step-by-step
+(:func:`hopperpin.analysis.metrics.hops_from_samples`, vectorised, independent of the step-by-step
 recorder); the readable reference engine, for the compiled one's record, apexes and
 restarts (equal bit for bit); the hip's vertical velocity at a located apex (zero, to the
 interpolation's O(dt^2)).
@@ -16,21 +16,21 @@ import numpy as np
 import pytest
 
 from hopperpin import HopperModel
+from hopperpin.analysis.metrics import hop_metrics, hops_from_samples
 from hopperpin.control.hopping import HoppingController
-from hopperpin.control.kinematics import Chain
-from hopperpin.engine import CompiledBatch
-from hopperpin.hops import HOP_DTYPE
-from hopperpin.metrics import hop_metrics, hops_from_samples
-from hopperpin.recording import Cause, allocate_log
-from hopperpin.reference import ReferenceHopper
-from hopperpin.scenarios import get_scenario
+from hopperpin.engine.compiled import CompiledBatch
+from hopperpin.engine.hops import HOP_DTYPE
+from hopperpin.engine.recording import Cause, allocate_log
+from hopperpin.engine.reference import ReferenceHopper
+from hopperpin.robot.chain import Chain
+from hopperpin.run.scenarios import get_scenario
 
 CFG = get_scenario("paper")
 
 
 def _run(hopper: HopperModel, duration: float, log_every: int, engine: str = "compiled"):
     cfg = CFG.with_changes(sim=replace(CFG.sim, duration=duration, log_every=log_every))
-    from hopperpin.sim import Simulator
+    from hopperpin.engine.sim import Simulator
 
     sim = Simulator(hopper, cfg.build_controller(hopper), cfg.ground, cfg.sim, engine=engine)
     return sim.run(np.array(cfg.initial.q))

@@ -14,7 +14,7 @@ import pinocchio as pin
 import pytest
 
 from hopperpin import HopperModel, SimParams, get_scenario
-from hopperpin.metrics import hop_metrics
+from hopperpin.analysis.metrics import hop_metrics
 
 IMPLICIT = "linearly_implicit_euler"
 

@@ -16,7 +16,7 @@ import pinocchio as pin
 import pytest
 
 from hopperpin import HopperModel, ParameterError, cli
-from hopperpin.mjcf import MujocoContact, foot_inverse_weight, to_mjcf, write_mjcf
+from hopperpin.io.mjcf import MujocoContact, foot_inverse_weight, to_mjcf, write_mjcf
 from hopperpin.params import GroundParams
 
 #: Two evaluations of the same rigid-body quantities in double precision.

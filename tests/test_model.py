@@ -18,7 +18,7 @@ import pytest
 
 import hopperpin
 from hopperpin import COORDINATE_NAMES, HopperModel, default_urdf_path, load_model
-from hopperpin import dynamics as dyn
+from hopperpin.robot import dynamics as dyn
 
 T = lr.PAPER_TABLE
 SEED = 1729

@@ -17,9 +17,9 @@ import pinocchio as pin
 import pytest
 
 from hopperpin import HopperModel
+from hopperpin.engine.sim import Simulator
 from hopperpin.params import GroundParams, SimParams
-from hopperpin.scenarios import get_scenario
-from hopperpin.sim import Simulator
+from hopperpin.run.scenarios import get_scenario
 
 mujoco = pytest.importorskip("mujoco")
 

@@ -11,8 +11,8 @@ from pathlib import Path
 import pytest
 
 from hopperpin import cli
-from hopperpin.outputs import OutputFolder, _sigint_deferred, previous_outputs, safe_name
-from hopperpin.results import SimResult
+from hopperpin.engine.results import SimResult
+from hopperpin.io.outputs import OutputFolder, _sigint_deferred, previous_outputs, safe_name
 
 
 def run(out: Path, *args: str) -> int:
@@ -53,7 +53,7 @@ def test_fewer_outputs_replace_the_previous_set(full_run: Path, tmp_path: Path) 
 def test_interrupted_write_leaves_no_output_of_the_previous_run(
     full_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
-    from hopperpin import plots
+    from hopperpin.figures import paper as plots
 
     out = copy_of(full_run, tmp_path / "o")
     save_figure = plots.save_figure

@@ -10,9 +10,9 @@ from pathlib import Path
 import pytest
 
 from hopperpin import ConfigError, ParameterError, StiffnessWarning, cli
-from hopperpin.config import load_config
 from hopperpin.params import ControllerParams, FlightPlan, GroundParams, GroundProfile, SimParams
-from hopperpin.scenarios import InitialState, RunConfig, get_scenario
+from hopperpin.run.config import load_config
+from hopperpin.run.scenarios import InitialState, RunConfig, get_scenario
 
 BARE = ("--no-figures", "--no-animation", "--quiet")
 
@@ -291,7 +291,7 @@ def test_options_and_set_apply_over_a_file(tmp_path: Path) -> None:
     assert code == 0
     summary = json.loads((out / "summary.json").read_text())
     assert summary["status"] == "completed"
-    from hopperpin.results import SimResult
+    from hopperpin.engine.results import SimResult
 
     record = SimResult.load(out / "results.npz").record
     sim = record.config["sim"]

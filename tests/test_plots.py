@@ -13,9 +13,10 @@ pytest.importorskip("matplotlib")
 
 from matplotlib.figure import Figure
 
-from hopperpin import MissingOptionalDependency, plots
-from hopperpin.results import SimResult
-from hopperpin.scenarios import get_scenario
+from hopperpin import MissingOptionalDependency
+from hopperpin.engine.results import SimResult
+from hopperpin.figures import paper as plots
+from hopperpin.run.scenarios import get_scenario
 
 
 @pytest.fixture(scope="module")

@@ -17,12 +17,12 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from hopperpin import ConfigError
-from hopperpin.config import load_config
-from hopperpin.hops import HOP_DTYPE
-from hopperpin.model import HopperModel
+from hopperpin.engine.hops import HOP_DTYPE
+from hopperpin.engine.results import CHANNELS, EVENT_DTYPE, STATUSES, RunRecord, SimResult
 from hopperpin.params import ControllerParams, GroundParams, SimParams
-from hopperpin.results import CHANNELS, EVENT_DTYPE, STATUSES, RunRecord, SimResult
-from hopperpin.scenarios import CONTROLLERS, SCENARIOS, get_scenario
+from hopperpin.robot.model import HopperModel
+from hopperpin.run.config import load_config
+from hopperpin.run.scenarios import CONTROLLERS, SCENARIOS, get_scenario
 
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 
@@ -30,7 +30,7 @@ SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[Healt
 # --------------------------------------------------------------------------- schema
 @dataclasses.dataclass(frozen=True)
 class Field:
-    """One configuration key and its valid range (independent of hopperpin.config)."""
+    """One configuration key and its valid range (independent of hopperpin.run.config)."""
 
     table: str
     name: str

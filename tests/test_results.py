@@ -16,10 +16,10 @@ import pytest
 
 from hopperpin import HopperModel, ResultsFormatError
 from hopperpin.control.passive import JointHold
+from hopperpin.engine.results import CHANNELS, EVENT_DTYPE, FORMAT_VERSION, SimResult
+from hopperpin.engine.sim import simulate
 from hopperpin.files import atomic_write
 from hopperpin.params import SimParams
-from hopperpin.results import CHANNELS, EVENT_DTYPE, FORMAT_VERSION, SimResult
-from hopperpin.sim import simulate
 
 
 @pytest.fixture(scope="module")

@@ -27,9 +27,9 @@ from scipy.integrate import solve_ivp
 
 from hopperpin import HopperModel
 from hopperpin.control.passive import JointHold, ZeroTorque
+from hopperpin.engine.results import SimResult
+from hopperpin.engine.sim import Simulator, simulate
 from hopperpin.params import GroundParams, SimParams
-from hopperpin.results import SimResult
-from hopperpin.sim import Simulator, simulate
 
 GROUND = GroundParams()
 ANGLES = (math.pi / 6, -math.pi / 3, math.pi / 6)
@@ -698,8 +698,8 @@ def test_a_fall_the_step_made_is_reported_as_a_divergence() -> None:
     """A step of 1 s throws the robot 9 m up and over in one step: the fall check sees a
     tilted body, but the robot gained 1.4 kJ more than anything did on it, so the run is
     ``diverged``; a real fall (a 2 kN push) closes the energy ledger and stays ``fell``."""
-    from hopperpin.recording import ENERGY_SLACK
-    from hopperpin.scenarios import get_scenario
+    from hopperpin.engine.recording import ENERGY_SLACK
+    from hopperpin.run.scenarios import get_scenario
 
     big_step = {"sim.dt": 1.0, "sim.control_period": 1.0, "sim.duration": 2.0}
     with pytest.warns(UserWarning, match="too large"):

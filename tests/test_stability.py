@@ -1,4 +1,4 @@
-"""Fixed points and Floquet multipliers (hopperpin.stability) against independent answers.
+"""Fixed points and Floquet multipliers (hopperpin.analysis.stability) against independent answers.
 
 Two kinds of reference:
 
@@ -61,8 +61,7 @@ from slip_bands import (
 )
 from slip_reference import SpringMassRunner, reference_energy
 
-from hopperpin.exceptions import ParameterError
-from hopperpin.stability import (
+from hopperpin.analysis.stability import (
     FIXED_POINT_STATUSES,
     FLOQUET_STATUSES,
     difference_step,
@@ -71,6 +70,7 @@ from hopperpin.stability import (
     match_spectra,
     multiplier_noise,
 )
+from hopperpin.exceptions import ParameterError
 
 EPS = np.finfo(float).eps
 

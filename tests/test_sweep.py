@@ -19,18 +19,18 @@ import numpy as np
 import pytest
 
 from hopperpin import cli
+from hopperpin.analysis.stability import floquet_multipliers
 from hopperpin.exceptions import (
     ConfigError,
     MissingOptionalDependency,
     ParameterError,
     StiffnessWarning,
 )
-from hopperpin.model import HopperModel
-from hopperpin.scenarios import RunConfig, get_scenario
-from hopperpin.stability import floquet_multipliers
-from hopperpin.sweep import JOURNAL_NAME, TABLE_NAME, SweepResult, run_sweep
-from hopperpin.sweep_spec import load_sweep_spec, sweep_spec_from_dict
-from hopperpin.sweep_table import read_table, run_row
+from hopperpin.robot.model import HopperModel
+from hopperpin.run.scenarios import RunConfig, get_scenario
+from hopperpin.sweeps.run import JOURNAL_NAME, TABLE_NAME, SweepResult, run_sweep
+from hopperpin.sweeps.spec import load_sweep_spec, sweep_spec_from_dict
+from hopperpin.sweeps.table import read_table, run_row
 
 #: A small 2-D sweep with every outcome: stable, completed but not stable, fell.
 MIXED = """\
@@ -394,7 +394,7 @@ def test_an_unreachable_scheduler_is_one_clear_error(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     pytest.importorskip("distributed")
-    from hopperpin import sweep
+    from hopperpin.sweeps import run as sweep
 
     monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT", "1s")
     result, _ = mixed
@@ -607,7 +607,7 @@ def test_the_multipliers_hook_fills_its_columns(tmp_path: Path) -> None:
         tmp_path / "local" / TABLE_NAME
     ).read_bytes()
     # Another stability function is another sweep: its journal is not resumed.
-    from hopperpin.sweep_table import JournalMismatch
+    from hopperpin.sweeps.table import JournalMismatch
 
     with pytest.raises(JournalMismatch):
         run_sweep(spec, out=tmp_path / "local", workers=0)
@@ -618,14 +618,14 @@ def test_multipliers_true_uses_the_gait_module(
 ) -> None:
     text = "multipliers = true\n" + MULTIPLIERS
     spec = load_sweep_spec(write(tmp_path, text))
-    monkeypatch.setitem(sys.modules, "hopperpin.gait", None)  # as if it were not there
+    monkeypatch.setitem(sys.modules, "hopperpin.analysis.gait", None)  # as if it were not there
     with pytest.raises(
         ConfigError, match=r"multipliers = true: the multipliers need hopperpin\.gait"
     ):
         run_sweep(spec, workers=0)
-    gait = types.ModuleType("hopperpin.gait")
+    gait = types.ModuleType("hopperpin.analysis.gait")
     gait.gait_stability = rotation_multipliers  # type: ignore[attr-defined]
-    monkeypatch.setitem(sys.modules, "hopperpin.gait", gait)
+    monkeypatch.setitem(sys.modules, "hopperpin.analysis.gait", gait)
     result = run_sweep(spec, workers=0)
     assert result.rows[0]["spectral_radius"] == pytest.approx(0.25, abs=1e-9)
 
@@ -709,7 +709,7 @@ def test_shipped_sweep_spec_is_valid() -> None:
 
 # --------------------------------------------------------------------------- figures
 def test_heat_map_cells_are_the_runs_outcomes(mixed: tuple[SweepResult, Path]) -> None:
-    from hopperpin.sweep_plots import OUTCOMES, outcome_codes, sweep_figures
+    from hopperpin.figures.sweeps import OUTCOMES, outcome_codes, sweep_figures
 
     result, _ = mixed
     figures = sweep_figures(result)
@@ -740,7 +740,7 @@ def test_heat_map_cells_are_the_runs_outcomes(mixed: tuple[SweepResult, Path]) -
 
 
 def test_one_field_draws_lines_and_three_draw_nothing(tmp_path: Path) -> None:
-    from hopperpin.sweep_plots import sweep_figures
+    from hopperpin.figures.sweeps import sweep_figures
 
     spec = load_sweep_spec(
         write(
@@ -766,7 +766,7 @@ def test_one_field_draws_lines_and_three_draw_nothing(tmp_path: Path) -> None:
 
 
 def test_random_two_fields_draw_scatter_maps(tmp_path: Path) -> None:
-    from hopperpin.sweep_plots import sweep_figures
+    from hopperpin.figures.sweeps import sweep_figures
 
     spec = sweep_spec_from_dict(
         {

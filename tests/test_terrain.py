@@ -21,14 +21,14 @@ import pytest
 from test_engine import assert_identical
 
 from hopperpin import ConfigError, HopperModel, ParameterError
-from hopperpin.config import dump_config, load_config
-from hopperpin.control.kinematics import Chain
 from hopperpin.control.passive import JointHold, ZeroTorque
+from hopperpin.engine.results import SimResult
+from hopperpin.engine.sim import Simulator, simulate
 from hopperpin.params import GroundParams, GroundProfile, Push, SimParams
-from hopperpin.results import SimResult
-from hopperpin.scenarios import RunConfig, get_scenario
-from hopperpin.sim import Simulator, simulate
-from hopperpin.terrain import Terrain, polyline
+from hopperpin.robot.chain import Chain
+from hopperpin.run.config import dump_config, load_config
+from hopperpin.run.scenarios import RunConfig, get_scenario
+from hopperpin.world.terrain import Terrain, polyline
 
 SLOPE = {"ground.profile.kind": "slope", "ground.profile.angle": 0.03, "ground.profile.start": 0.5}
 STEPS = {"ground.profile.kind": "steps", "ground.profile.steps": [[0.9, 0.03], [2.0, -0.01]]}

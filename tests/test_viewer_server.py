@@ -21,7 +21,7 @@ import pytest
 pytest.importorskip("meshcat")
 
 from hopperpin import viz
-from hopperpin.scenarios import get_scenario
+from hopperpin.run.scenarios import get_scenario
 
 pytestmark = pytest.mark.skipif(
     not Path("/proc/net/tcp").exists(), reason="reads Linux's /proc to see sockets and processes"

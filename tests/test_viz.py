@@ -16,10 +16,10 @@ pytest.importorskip("meshcat")
 import umsgpack
 
 from hopperpin import HopperModel, MissingOptionalDependency, ParameterError, viz
+from hopperpin.engine.results import SimResult
 from hopperpin.params import GroundProfile
-from hopperpin.results import SimResult
-from hopperpin.scenarios import get_scenario
-from hopperpin.terrain import Terrain
+from hopperpin.run.scenarios import get_scenario
+from hopperpin.world.terrain import Terrain
 
 
 @pytest.fixture(scope="module")
@@ -240,7 +240,7 @@ def test_trail_colours_are_fig6s(paper_scene: viz.HopperScene, paper_result: Sim
     pytest.importorskip("matplotlib")
     from matplotlib.colors import to_hex
 
-    from hopperpin.plots import fig6
+    from hopperpin.figures.paper import fig6
 
     fig = fig6(paper_result)
     fig6_colors = {line.get_label(): to_hex(line.get_color()) for line in fig.axes[0].get_lines()}
@@ -332,7 +332,7 @@ def test_legend_in_the_html(paper_result: SimResult, tmp_path: Path) -> None:
         assert entry.label in legend
         assert f'data-color="{entry.color}"' in legend
     # The legend's colours are those drawn.
-    from hopperpin.plots import TRAJECTORY_COLORS
+    from hopperpin.figures.paper import TRAJECTORY_COLORS
 
     assert [e.color for e in entries[:3]] == [TRAJECTORY_COLORS[n] for n in ("hip", "com", "ankle")]
 

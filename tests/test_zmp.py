@@ -1,11 +1,11 @@
-"""The two ZMP estimates of ``hopperpin.zmp``, against closed forms and the moment balance."""
+"""The two ZMP estimates of ``hopperpin.robot.zmp``, against closed forms and the moment balance."""
 
 from __future__ import annotations
 
 import numpy as np
 import pytest
 
-from hopperpin.zmp import center_of_pressure, point_mass_zmp
+from hopperpin.robot.zmp import center_of_pressure, point_mass_zmp
 
 G = 9.81
 

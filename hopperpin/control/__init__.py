@@ -2,11 +2,11 @@
 
 from __future__ import annotations
 
-from ..params import FlightPlan
-from .base import Controller, Phase
-from .hopping import HoppingController
-from .kinematics import LegSensor, leg_inverse_kinematics
-from .passive import HeldTorque, JointHold, ZeroTorque
+from hopperpin.control.base import Controller, Phase
+from hopperpin.control.hopping import HoppingController
+from hopperpin.control.passive import HeldTorque, JointHold, ZeroTorque
+from hopperpin.control.sensing import LegSensor, leg_inverse_kinematics
+from hopperpin.params import FlightPlan
 
 __all__ = [
     "Controller",

@@ -27,7 +27,7 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
-from ..exceptions import ParameterError
+from hopperpin.exceptions import ParameterError
 
 
 class Phase(IntEnum):

@@ -28,13 +28,13 @@ import math
 
 import numpy as np
 
-from ..dynamics import flight_joint_torques
-from ..exceptions import ParameterError
-from ..model import HopperModel
-from ..params import ControllerParams, FlightPlan, GroundProfile
-from ..terrain import Terrain
-from .base import Phase
-from .kinematics import LegSensor, leg_inverse_kinematics
+from hopperpin.control.base import Phase
+from hopperpin.control.sensing import LegSensor, leg_inverse_kinematics
+from hopperpin.exceptions import ParameterError
+from hopperpin.params import ControllerParams, FlightPlan, GroundProfile
+from hopperpin.robot.dynamics import flight_joint_torques
+from hopperpin.robot.model import HopperModel
+from hopperpin.world.terrain import Terrain
 
 #: Time step of the finite differences that give the flight reference's rates [s].
 _REFERENCE_STEP = 1e-3

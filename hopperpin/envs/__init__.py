@@ -25,13 +25,13 @@ from __future__ import annotations
 try:
     import gymnasium
 except ImportError as exc:  # pragma: no cover - exercised without the extra installed
-    from ..exceptions import MissingOptionalDependency
+    from hopperpin.exceptions import MissingOptionalDependency
 
     raise MissingOptionalDependency("gymnasium", "rl") from exc
 
-from .hop import HopBatch, HopperPinHopEnv
-from .joint import HopperPinEnv, JointBatch
-from .vector import HopperPinHopVectorEnv, HopperPinVectorEnv
+from hopperpin.envs.hop import HopBatch, HopperPinHopEnv
+from hopperpin.envs.joint import HopperPinEnv, JointBatch
+from hopperpin.envs.vector import HopperPinHopVectorEnv, HopperPinVectorEnv
 
 __all__ = [
     "HopBatch",

@@ -8,7 +8,7 @@ foot-placement gain k_xdot and the decompression stiffness K_s2,
 ``CompiledBatch.set_controller_params``) and runs to the next apex.
 The observation is the state at the apex (located inside the physics step,
 ``CompiledBatch.apexes``); the reward is that of the hop cycle the
-step completes (touchdown to touchdown, ``hopperpin.hops``): how close its mean speed
+step completes (touchdown to touchdown, ``hopperpin.engine.hops``): how close its mean speed
 is to a commanded speed, how far inside the foot the ZMP of eq. (22) stayed, and a reward
 for not falling.
 
@@ -18,7 +18,7 @@ controller, the paper's with its fixed parameters for ``config="paper"``; run so
 environment reproduces that scenario's run hop for hop, bit for bit (the tests check it).
 
 :class:`HopBatch` is the environment for N hoppers in one
-``hopperpin.engine.CompiledBatch``; :class:`HopperPinHopEnv` is it for N = 1
+``hopperpin.engine.compiled.CompiledBatch``; :class:`HopperPinHopEnv` is it for N = 1
 behind :class:`gymnasium.Env`, :class:`hopperpin.envs.vector.HopperPinHopVectorEnv`
 for N > 1.
 """
@@ -33,14 +33,14 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..control.hopping import HoppingController
-from ..engine import CompiledBatch, default_num_threads
-from ..exceptions import ParameterError
-from ..params import ControllerParams
-from . import options
-from .options import refuse
-from .render import EpisodeRecorder, FrameRenderer, LiveView
-from .single import EpisodeReplay, info_row
+from hopperpin.control.hopping import HoppingController
+from hopperpin.engine.compiled import CompiledBatch, default_num_threads
+from hopperpin.envs import options
+from hopperpin.envs.options import refuse
+from hopperpin.envs.render import EpisodeRecorder, FrameRenderer, LiveView
+from hopperpin.envs.single import EpisodeReplay, info_row
+from hopperpin.exceptions import ParameterError
+from hopperpin.params import ControllerParams
 
 #: The parameters a step adjusts by default and their half-ranges, xdot_d +- 1 m/s,
 #: k_xdot +- 0.08 s, K_s2 +- 4000 N/m (the paper's 1 m/s, 0.08 s and 8000 N/m at the
@@ -213,7 +213,7 @@ class HopBatch:
     def _advance(self, active: list[int]) -> list[Any]:
         """Run the hoppers to their next apex (or fall, or the hop's time limit), a
         recorded hopper in steps of :data:`RECORD_PERIOD`, sampled after each; how each
-        stands (:class:`~hopperpin.recording.Stop`)."""
+        stands (:class:`~hopperpin.engine.recording.Stop`)."""
         recorded = [i for i in active if self.recorders[i] is not None]
         if not recorded:
             return self.batch.advance(self.max_hop_steps, num_threads=self.num_threads)
@@ -426,7 +426,7 @@ class HopperPinHopEnv(EpisodeReplay, gym.Env):
         return self.core.params_from_action(np.clip(np.asarray(action, dtype=float), -1.0, 1.0))
 
     def hop_record(self) -> np.ndarray:
-        """The episode's hop cycles so far (``hopperpin.hops.HOP_DTYPE``)."""
+        """The episode's hop cycles so far (``hopperpin.engine.hops.HOP_DTYPE``)."""
         return self.core.batch.hops(0)
 
     def reset(

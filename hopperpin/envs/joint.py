@@ -9,7 +9,7 @@ defines it (the hip below ``sim.fall_hip_height`` or the body pitched beyond
 ``sim.fall_body_tilt``: the engine stops the run as ``fell``), ends the episode.
 
 :class:`JointBatch` is the environment for N hoppers at once, in one
-``hopperpin.engine.CompiledBatch`` stepped on threads; :class:`HopperPinEnv` is
+``hopperpin.engine.compiled.CompiledBatch`` stepped on threads; :class:`HopperPinEnv` is
 it for N = 1 behind Gymnasium's :class:`gymnasium.Env` and
 :class:`hopperpin.envs.vector.HopperPinVectorEnv` for N > 1, so that a vector
 environment is N single ones bit for bit (the tests check it).
@@ -25,15 +25,15 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from ..control.kinematics import Chain
-from ..control.passive import HeldTorque
-from ..engine import CompiledBatch, default_num_threads
-from ..exceptions import ModelError
-from ..model import ACTUATED_JOINTS
-from . import options
-from .options import refuse
-from .render import EpisodeRecorder, FrameRenderer, LiveView
-from .single import EpisodeReplay, info_row
+from hopperpin.control.passive import HeldTorque
+from hopperpin.engine.compiled import CompiledBatch, default_num_threads
+from hopperpin.envs import options
+from hopperpin.envs.options import refuse
+from hopperpin.envs.render import EpisodeRecorder, FrameRenderer, LiveView
+from hopperpin.envs.single import EpisodeReplay, info_row
+from hopperpin.exceptions import ModelError
+from hopperpin.robot.chain import Chain
+from hopperpin.robot.model import ACTUATED_JOINTS
 
 #: The engine's statuses of a hopper that has stopped for good.
 ENDED = ("fell", "diverged")

@@ -4,7 +4,7 @@ Every keyword an environment takes is checked here when it is made, and a bad va
 refused with a :class:`~hopperpin.exceptions.ParameterError` whose ``field`` is the
 keyword and whose message reads ``<keyword> = <value>: <reason>``, as everywhere in
 hopperpin. The ground, the model, the simulation settings, the controller's parameters and
-the initial state come from a :class:`~hopperpin.scenarios.RunConfig`, the same object
+the initial state come from a :class:`~hopperpin.run.scenarios.RunConfig`, the same object
 every other run is made from (:func:`resolve_config`).
 """
 
@@ -15,9 +15,9 @@ import numbers
 import os
 from typing import Any
 
-from ..config import load_config
-from ..exceptions import ParameterError, format_value, type_name
-from ..scenarios import SCENARIOS, RunConfig, get_scenario
+from hopperpin.exceptions import ParameterError, format_value, type_name
+from hopperpin.run.config import load_config
+from hopperpin.run.scenarios import SCENARIOS, RunConfig, get_scenario
 
 #: The autoreset modes the vector environments follow (Gymnasium's ``AutoresetMode``
 #: values).
@@ -35,9 +35,9 @@ def resolve_config(config: Any) -> RunConfig:
     """The run configuration an environment starts from.
 
     Args:
-        config: A :class:`~hopperpin.scenarios.RunConfig`; the name of a shipped scenario
+        config: A :class:`~hopperpin.run.scenarios.RunConfig`; the name of a shipped scenario
             (``"paper"``, ``"in_place"``, ``"drop"``); the path of a TOML file
-            (:func:`hopperpin.config.load_config`); or ``None`` for ``"paper"``.
+            (:func:`hopperpin.run.config.load_config`); or ``None`` for ``"paper"``.
 
     Raises:
         ParameterError: ``field`` ``"config"``: none of these; a

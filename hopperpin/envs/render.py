@@ -1,7 +1,7 @@
 """What an environment shows and keeps: frames, the live view, the episode as a run.
 
 * :class:`EpisodeRecorder`: the engine's state of one hopper, sampled as the episode goes,
-  turned into a :class:`~hopperpin.results.SimResult` (the derived channels, the hop
+  turned into a :class:`~hopperpin.engine.results.SimResult` (the derived channels, the hop
   record and the contact events included), which everything that shows a run takes:
   :func:`hopperpin.viz.html.export_html` writes it as the HTML replay.
 * :class:`FrameRenderer`: ``render_mode="rgb_array"``, the planar robot drawn with
@@ -24,14 +24,14 @@ from typing import Any
 
 import numpy as np
 
-from ..control.kinematics import Chain
-from ..engine import CompiledBatch
-from ..model import HopperModel
-from ..params import GroundProfile
-from ..recording import make_result
-from ..results import SimResult
-from ..scenarios import RunConfig
-from ..terrain import Terrain
+from hopperpin.engine.compiled import CompiledBatch
+from hopperpin.engine.recording import make_result
+from hopperpin.engine.results import SimResult
+from hopperpin.params import GroundProfile
+from hopperpin.robot.chain import Chain
+from hopperpin.robot.model import HopperModel
+from hopperpin.run.scenarios import RunConfig
+from hopperpin.world.terrain import Terrain
 
 #: Engine state -> log channel, and the channel's shape per sample.
 _CHANNELS: dict[str, tuple[str, tuple[int, ...]]] = {
@@ -249,9 +249,9 @@ class LiveView:
 
     def show(self, result: SimResult) -> None:
         """Play the samples of ``result`` not shown yet, at real time."""
-        from ..viz import HopperScene, require_meshcat, start_viewer_server
-        from ..viz.html import legend_html
-        from ..viz.scene import legend_entries
+        from hopperpin.viz import HopperScene, require_meshcat, start_viewer_server
+        from hopperpin.viz.html import legend_html
+        from hopperpin.viz.scene import legend_entries
 
         if self._server is None:
             meshcat = require_meshcat()
@@ -277,7 +277,7 @@ class LiveView:
     def close(self) -> None:
         """Stop the viewer's server, if it was started."""
         if self._server is not None:
-            from ..viz import stop_viewer_server
+            from hopperpin.viz import stop_viewer_server
 
             stop_viewer_server(self._server)
             self._server = None

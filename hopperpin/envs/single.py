@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from .options import refuse
-from .render import EpisodeRecorder, FrameRenderer, LiveView
+from hopperpin.envs.options import refuse
+from hopperpin.envs.render import EpisodeRecorder, FrameRenderer, LiveView
 
 
 def info_row(info: dict[str, np.ndarray], i: int) -> dict[str, Any]:
@@ -47,7 +47,7 @@ class EpisodeReplay:
         return None
 
     def episode_result(self) -> Any:
-        """The episode so far as a :class:`~hopperpin.results.SimResult`, as the
+        """The episode so far as a :class:`~hopperpin.engine.results.SimResult`, as the
         environment samples it (with ``record_episode=True`` or ``render_mode="human"``)."""
         if self._recorder is None:
             raise refuse(
@@ -60,7 +60,7 @@ class EpisodeReplay:
 
     def export_html(self, path: Any) -> Any:
         """Write the episode so far as hopperpin's HTML replay; the path written."""
-        from ..viz import export_html
+        from hopperpin.viz import export_html
 
         return export_html(self.episode_result(), path, self.core.hopper)
 

@@ -1,7 +1,7 @@
 """N environments stepped together on one compiled batch: Gymnasium vector environments.
 
 :class:`HopperPinVectorEnv` (``HopperPin-v0``) and :class:`HopperPinHopVectorEnv`
-(``HopperPinHop-v0``) hold N hoppers in one ``hopperpin.engine.CompiledBatch``
+(``HopperPinHop-v0``) hold N hoppers in one ``hopperpin.engine.compiled.CompiledBatch``
 and step them with one call into the engine, on threads that release the GIL, where
 Gymnasium's :class:`~gymnasium.vector.SyncVectorEnv` would loop over N environments in
 Python. Each sub-environment is the single one bit for bit: the same code steps it, on the
@@ -34,11 +34,11 @@ from gymnasium.utils import seeding
 from gymnasium.vector import AutoresetMode, VectorEnv
 from gymnasium.vector.utils import batch_space
 
-from . import options
-from .hop import HopBatch
-from .joint import JointBatch
-from .options import refuse
-from .render import FrameRenderer
+from hopperpin.envs import options
+from hopperpin.envs.hop import HopBatch
+from hopperpin.envs.joint import JointBatch
+from hopperpin.envs.options import refuse
+from hopperpin.envs.render import FrameRenderer
 
 
 class BatchVectorEnv(VectorEnv):

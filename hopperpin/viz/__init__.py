@@ -17,9 +17,15 @@ imported only when a function of this package needs it.
 
 from __future__ import annotations
 
-from .html import SceneRecorder, export_html, notebook_view, offline_visualizer, scene_html
-from .scene import ROBOT_NODE, SCENE_ROOT, HopperScene, require_meshcat
-from .server import replay, start_viewer_server, stop_viewer_server
+from hopperpin.viz.html import (
+    SceneRecorder,
+    export_html,
+    notebook_view,
+    offline_visualizer,
+    scene_html,
+)
+from hopperpin.viz.scene import ROBOT_NODE, SCENE_ROOT, HopperScene, require_meshcat
+from hopperpin.viz.server import replay, start_viewer_server, stop_viewer_server
 
 __all__ = [
     "ROBOT_NODE",

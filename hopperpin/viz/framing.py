@@ -22,9 +22,9 @@ import math
 
 import numpy as np
 
-from ..results import SimResult
-from ..terrain import Terrain
-from .ground import lowest_ground
+from hopperpin.engine.results import SimResult
+from hopperpin.viz.ground import lowest_ground
+from hopperpin.world.terrain import Terrain
 
 #: The camera's vertical field of view [deg].
 CAMERA_FOV = 30.0

@@ -1,6 +1,6 @@
 """The ground as the 3-D view draws it: the profile's solid, and the ticks on its surface.
 
-The run's ground profile (:class:`hopperpin.terrain.Terrain`) is a polyline in the x-z
+The run's ground profile (:class:`hopperpin.world.terrain.Terrain`) is a polyline in the x-z
 plane with the solid below it. The view draws that solid over a span of x, extruded
 across the view's depth (world y) to :data:`GROUND_WIDTH`: one triangle mesh
 (:func:`solid_mesh`) whose top is the polyline, a vertical face where a step is, and
@@ -21,7 +21,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..terrain import Terrain
+from hopperpin.world.terrain import Terrain
 
 #: Extent of the ground across the view, along world y [m].
 GROUND_WIDTH = 0.8

@@ -16,10 +16,10 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from ..files import atomic_write
-from ..model import HopperModel
-from ..results import SimResult
-from .scene import HopperScene, LegendEntry, require_meshcat
+from hopperpin.engine.results import SimResult
+from hopperpin.files import atomic_write
+from hopperpin.robot.model import HopperModel
+from hopperpin.viz.scene import HopperScene, LegendEntry, require_meshcat
 
 
 class SceneRecorder:

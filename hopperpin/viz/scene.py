@@ -8,7 +8,7 @@ together with
   floor as a slab), with a tick every half metre on its surface so that forward motion
   shows;
 * the trails of the hip, the centre of mass and the ankle, in Fig. 6's colours
-  (:data:`hopperpin.plots.TRAJECTORY_COLORS`); each shows the path up to the
+  (:data:`hopperpin.figures.paper.TRAJECTORY_COLORS`); each shows the path up to the
   sample on display, never beyond it, and is drawn over the robot;
 * a marker at the heel and at the toe (the contact points H1 and H2), and an
   arrow from each for its contact force: the shaft ``force_scale`` long per
@@ -41,13 +41,13 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..exceptions import MissingOptionalDependency
-from ..model import HopperModel
-from ..plots import PUSH_COLOR, TRAJECTORY_COLORS, TRAJECTORY_LABELS
-from ..results import SimResult
-from ..terrain import Terrain
-from .framing import CAMERA_DISTANCE, CAMERA_ELEVATION, CAMERA_FOV, Framing
-from .ground import GROUND_THICKNESS, GROUND_WIDTH, solid_mesh, tick_placements
+from hopperpin.engine.results import SimResult
+from hopperpin.exceptions import MissingOptionalDependency
+from hopperpin.figures.paper import PUSH_COLOR, TRAJECTORY_COLORS, TRAJECTORY_LABELS
+from hopperpin.robot.model import HopperModel
+from hopperpin.viz.framing import CAMERA_DISTANCE, CAMERA_ELEVATION, CAMERA_FOV, Framing
+from hopperpin.viz.ground import GROUND_THICKNESS, GROUND_WIDTH, solid_mesh, tick_placements
+from hopperpin.world.terrain import Terrain
 
 #: Name of the scene's root node in meshcat; everything hopperpin draws is below it.
 SCENE_ROOT = "hopperpin"

@@ -22,11 +22,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from ..exceptions import ParameterError
-from ..model import HopperModel
-from ..results import SimResult
-from .html import legend_html
-from .scene import HopperScene, has_pushes, legend_entries, require_meshcat
+from hopperpin.engine.results import SimResult
+from hopperpin.exceptions import ParameterError
+from hopperpin.robot.model import HopperModel
+from hopperpin.viz.html import legend_html
+from hopperpin.viz.scene import HopperScene, has_pushes, legend_entries, require_meshcat
 
 
 def start_viewer_server(

@@ -1,0 +1,1 @@
+"""Analysis of runs: per-hop metrics, return maps, fixed points and multipliers."""

@@ -1,0 +1,466 @@
+"""The compiled engine, from Python: N >= 1 hoppers stepped in C++ on Pinocchio.
+
+:class:`CompiledBatch` holds N hoppers (each with its own controller and ground) and runs
+them to their end on threads that release the GIL: each thread takes the next hopper not
+yet run, so a hopper that stops early costs nothing further. It is what
+:class:`hopperpin.engine.sim.Simulator` (N = 1) and
+:class:`hopperpin.engine.batch.BatchSimulator` run on by default.
+
+The engine (``src/``) is the same law as the readable reference
+(:mod:`hopperpin.engine.reference`, :mod:`hopperpin.engine.integrators`,
+:mod:`hopperpin.world.contact`, :mod:`hopperpin.control`): the same floating-point
+operations in the same order, and the tests check that the two agree bit for bit. The
+shipped controllers run inside it; any other :class:`~hopperpin.control.base.Controller`
+is called back, in Python, at the control period.
+
+The extension is built against one exact version of Pinocchio (its C++ ABI); if it cannot
+be loaded, :func:`load_engine` says so in one line
+(:class:`~hopperpin.exceptions.EngineUnavailable`). Nothing falls back to the reference
+silently: ask for ``engine="reference"`` to use it, and the results' record says which
+engine ran.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Sequence
+from dataclasses import asdict, fields
+from types import ModuleType
+from typing import Any
+
+import numpy as np
+
+from hopperpin.control.base import Controller, checked_torques, telemetry
+from hopperpin.control.hopping import MEMORY_FIELDS, HoppingController
+from hopperpin.control.passive import HeldTorque, JointHold, ZeroTorque
+from hopperpin.engine.hops import HOP_DTYPE, HOP_FIELDS
+from hopperpin.engine.recording import (
+    BLOWUP_SPEED,
+    ENERGY_SLACK,
+    EVENT_ITERATIONS,
+    EVENT_TOLERANCE,
+    STATUS_NAMES,
+    Cause,
+    HopperState,
+    Stop,
+)
+from hopperpin.exceptions import EngineUnavailable, ParameterError
+from hopperpin.params import (
+    INTEGRATORS,
+    PUSH_PHASES,
+    ControllerParams,
+    FlightPlan,
+    GroundParams,
+    Push,
+    SimParams,
+)
+from hopperpin.robot.model import HopperModel
+from hopperpin.world.terrain import polyline
+
+_ENGINE: list[ModuleType] = []
+
+
+def load_engine() -> ModuleType:
+    """The compiled extension ``hopperpin._engine``, imported once.
+
+    Raises:
+        EngineUnavailable: It is not built, does not load, or was built against another
+            version of Pinocchio than the one installed.
+    """
+    if _ENGINE:
+        return _ENGINE[0]
+    import pinocchio  # loads libpinocchio_default, which the extension links
+
+    try:
+        from hopperpin import _engine  # type: ignore[attr-defined]
+    except ImportError as exc:
+        raise EngineUnavailable(
+            f"the compiled engine cannot be loaded ({exc}); reinstall hopperpin "
+            "(pip install -e . in a clone) or pass engine='reference' for the slow "
+            "readable engine"
+        ) from exc
+    built, found = _engine.PINOCCHIO_VERSION, pinocchio.__version__
+    if built != found:
+        raise EngineUnavailable(
+            f"the compiled engine was built against Pinocchio {built} but Pinocchio {found} "
+            f"is installed; install pin=={built} or rebuild hopperpin"
+        )
+    _ENGINE.append(_engine)
+    return _engine
+
+
+def robot_description(hopper: HopperModel) -> dict[str, Any]:
+    """Every number of the model the engine needs, read from the Pinocchio model."""
+    model = hopper.model
+    kinds = {"JointModelPX": 0, "JointModelPZ": 1, "JointModelRY": 2}
+    types, placements, inertias = [], [], []
+    for j in range(1, model.njoints):
+        types.append(kinds[model.joints[j].shortname()])
+        placements.append(model.jointPlacements[j].translation.tolist())
+        inertia = model.inertias[j]
+        S = inertia.inertia
+        # Pinocchio's Symmetric3 storage order: xx, xy, yy, xz, yz, zz.
+        rotational = [S[0, 0], S[0, 1], S[1, 1], S[0, 2], S[1, 2], S[2, 2]]
+        inertias.append([float(inertia.mass), *inertia.lever.tolist(), *rotational])
+    return {
+        "joint_types": types,
+        "joint_placements": placements,
+        "inertias": [list(map(float, row)) for row in inertias],
+        "gravity": hopper.gravity,
+        "total_mass": hopper.total_mass,
+        "foot_mass": hopper.link_masses["foot"],
+        "contact_points": hopper.contact_points_in_foot().tolist(),
+        "knee_offset": list(hopper.knee_offset),
+        "hip_offset": list(hopper.hip_offset),
+        "shank_length": hopper.shank_length,
+        "thigh_length": hopper.thigh_length,
+        "sole_depth": hopper.sole_depth,
+        "links": [[m, a, c] for m, (a, c) in hopper.link_centres()],
+    }
+
+
+def _settings(sim: SimParams) -> dict[str, float]:
+    return {
+        "dt": sim.dt,
+        "control_decimation": float(sim.control_decimation),
+        "n_steps": float(sim.n_steps),
+        "log_every": float(sim.log_every),
+        "integrator": float(INTEGRATORS.index(sim.integrator)),
+        "fall_hip_height": sim.fall_hip_height,
+        "fall_body_tilt": sim.fall_body_tilt,
+        "blowup_speed": BLOWUP_SPEED,
+        "energy_slack": ENERGY_SLACK,
+        "event_tolerance": EVENT_TOLERANCE,
+        "event_iterations": float(EVENT_ITERATIONS),
+    }
+
+
+def is_native(controller: Controller) -> bool:
+    """True if the engine runs this controller itself (a shipped class, not a subclass)."""
+    return type(controller) in (HoppingController, JointHold, ZeroTorque, HeldTorque)
+
+
+#: Runs of at most this many hopper-steps run in the calling thread (about 50 ms).
+SHORT_RUN = 20_000
+
+#: How a hopper that goes on stands (:meth:`CompiledBatch.advance`).
+_RUNNING = Stop("running", Cause.NONE, 0, 0.0, (0.0,) * 6)
+
+
+def _threads(n: int, num_threads: int | None) -> int:
+    """The threads to run n hoppers on, checked."""
+    threads = default_num_threads(n) if num_threads is None else num_threads
+    if isinstance(threads, bool) or not isinstance(threads, int) or threads < 1:
+        raise ParameterError(
+            f"num_threads must be a positive integer, got {threads!r}",
+            field="num_threads",
+            value=threads,
+        )
+    return threads
+
+
+def default_num_threads(n: int) -> int:
+    """Threads for n hoppers: one per hopper, at most the machine's cores."""
+    return max(1, min(os.cpu_count() or 1, n))
+
+
+class CompiledBatch:
+    """N hoppers in the compiled engine, sharing a model and the simulation settings.
+
+    Args:
+        hopper: The robot model.
+        sim: Step, control period, duration, logging, integrator, fall thresholds.
+    """
+
+    def __init__(self, hopper: HopperModel, sim: SimParams) -> None:
+        self.hopper = hopper
+        self.sim = sim
+        self._engine = load_engine()
+        self._batch = self._engine.Batch(robot_description(hopper), _settings(sim))
+        self.controllers: list[Controller] = []
+
+    def __len__(self) -> int:
+        return len(self.controllers)
+
+    def add(self, controller: Controller, ground: GroundParams, pushes: Sequence[Push] = ()) -> int:
+        """Add a hopper on its ground, with its pushes; returns its index.
+
+        A hopping controller's foot switch senses this hopper's ground (its own
+        ``profile`` is not used here).
+        """
+        g = _world(ground, pushes)
+        b = self._batch
+        kind = type(controller)
+        if kind is HoppingController:
+            index = b.add_hopping(g, asdict(controller.params), asdict(controller.plan))
+        elif kind is JointHold:
+            fixed = controller.fixed_angles
+            angles = None if fixed is None else fixed.tolist()
+            index = b.add_joint_hold(g, angles, controller.kp, controller.kd)
+        elif kind is HeldTorque:
+            index = b.add_held_torque(g, controller.torque.tolist())
+        elif kind is ZeroTorque:
+            index = b.add_held_torque(g, [0.0, 0.0, 0.0])
+        else:
+            index = b.add_callback(g, *_callbacks(controller))
+        self.controllers.append(controller)
+        return index
+
+    def set_torque(self, index: int, torque: np.ndarray) -> None:
+        """Set the torques a :class:`~hopperpin.control.passive.HeldTorque` hopper holds from
+        now on [N m]."""
+        self._batch.set_torque(index, [float(x) for x in torque])
+
+    def reset(self, index: int, q0: np.ndarray, v0: np.ndarray, t0: float = 0.0) -> None:
+        """Start hopper ``index`` from (q0, v0) at t0, its controller reset and called."""
+        self._batch.reset(
+            index, np.ascontiguousarray(q0, float), np.ascontiguousarray(v0, float), t0
+        )
+
+    def step(self, index: int) -> bool:
+        """One physics step of one hopper; False if the step would be non-finite."""
+        return bool(self._batch.step(index))
+
+    def snapshot(self, index: int) -> dict[str, Any]:
+        """The state of one hopper (see
+        :meth:`hopperpin.engine.reference.ReferenceHopper.snapshot`)."""
+        return self._batch.snapshot(index)
+
+    def run(
+        self,
+        log: dict[str, np.ndarray] | None = None,
+        *,
+        num_threads: int | None = None,
+        progress: Callable[[float], None] | None = None,
+        steps: int | None = None,
+        finish: bool = True,
+    ) -> list[tuple[Stop, int, list[tuple[float, int, int]]]]:
+        """Run every hopper not yet stopped for ``steps`` steps (default: ``sim.n_steps``)
+        or until it stops, logging into ``log``.
+
+        Args:
+            log: The arrays of :func:`hopperpin.engine.recording.allocate_log`, for len(self)
+                hoppers; None: no samples.
+            num_threads: Threads; ``None``: :func:`default_num_threads`.
+            progress: Called now and then with the fraction of steps done (0 to 1).
+            steps: Steps to take; ``None``: ``sim.n_steps``.
+            finish: If the steps run out, the run is ``completed``; without it, the
+                hoppers are left ``running`` (to be advanced further).
+
+        Returns:
+            For each hopper: how it stopped (``running`` if it goes on), the samples
+            recorded, its events.
+        """
+        n = len(self)
+        threads = _threads(n, num_threads)
+        steps = self.sim.n_steps if steps is None else int(steps)
+        self._run(log, threads, steps, finish, progress)
+        return [self.outcome(i) for i in range(n)]
+
+    def _run(
+        self,
+        log: dict[str, np.ndarray] | None,
+        threads: int,
+        steps: int,
+        finish: bool,
+        progress: Callable[[float], None] | None,
+    ) -> None:
+        capacity = 0 if log is None else log["t"].shape[1]
+        total = max(1, len(self) * steps)
+        if progress is None and total <= SHORT_RUN:
+            # Short enough to run in this thread: no thread to start (Ctrl-C waits for it).
+            self._batch.run_here(log, capacity, threads, steps, finish)
+            return
+        handle = self._batch.start(log, capacity, threads, steps, finish)
+        try:
+            while not handle.wait(0.05):
+                if progress is not None:
+                    progress(min(1.0, handle.steps_done / total))
+        except KeyboardInterrupt:
+            handle.interrupt()
+            handle.wait(-1.0)
+        if progress is not None:
+            progress(1.0)
+
+    def advance(self, steps: int, num_threads: int | None = None) -> list[Stop]:
+        """Step every hopper still running ``steps`` more steps (or until it stops), with
+        the checks of a run but no samples; how each stands (``running`` if it goes on)."""
+        n = len(self)
+        threads = _threads(n, num_threads)
+        self._run(None, threads, int(steps), False, None)
+        status = np.empty(n, dtype=np.intc)
+        self._batch.read_status(status)
+        return [_RUNNING if s < 0 else self.outcome(i)[0] for i, s in enumerate(status.tolist())]
+
+    def outcome(self, index: int) -> tuple[Stop, int, list[tuple[float, int, int]]]:
+        """How hopper ``index`` stands, the samples it recorded, its events."""
+        o = self._batch.outcome(index)
+        status = "running" if o["status"] < 0 else STATUS_NAMES[o["status"]]
+        stop = Stop(status, Cause(o["cause"]), o["step"], o["t"], tuple(o["values"]))
+        events = list(zip(o["event_t"], o["event_point"], o["event_kind"], strict=True))
+        return stop, int(o["recorded"]), events
+
+    def events_located(self, index: int) -> int:
+        """Controller events hopper ``index`` located inside a step so far."""
+        return int(self._batch.outcome(index)["events_located"])
+
+    def hops(self, index: int) -> np.ndarray:
+        """The hop cycles of hopper ``index`` so far (:data:`hopperpin.engine.hops.HOP_DTYPE`)."""
+        flat = np.asarray(self._batch.hops(index), dtype=float).reshape(-1, len(HOP_FIELDS))
+        out = np.zeros(len(flat), dtype=HOP_DTYPE)
+        for j, (name, _, _) in enumerate(HOP_FIELDS):
+            out[name] = flat[:, j]
+        return out
+
+    def apexes(self, index: int) -> list[HopperState]:
+        """The flight apexes hopper ``index`` passed, each located inside its step."""
+        controller = self.controllers[index]
+        return [_state_from(d, controller) for d in self._batch.apexes(index)]
+
+    def set_state(self, index: int, state: HopperState) -> None:
+        """Continue hopper ``index`` from ``state`` (see
+        :meth:`hopperpin.engine.reference.ReferenceHopper.set_state`)."""
+        self._batch.set_state(
+            index,
+            {
+                "t": float(state.t),
+                "q": list(map(float, state.q)),
+                "v": list(map(float, state.v)),
+                "a": list(map(float, state.a)),
+                "ground": list(map(float, state.ground)),
+                "memory": _memory_vector(state.controller, self.controllers[index]),
+            },
+        )
+
+    def memory(self, index: int) -> dict[str, float]:
+        """The memory of hopper ``index``'s controller now (empty for those without)."""
+        return _memory_dict(self._batch.memory(index), self.controllers[index])
+
+    def set_stop_at_apexes(self, count: int, index: int | None = None) -> None:
+        """Stop hopper ``index`` (every hopper: None) as ``completed`` once it has passed
+        ``count`` apexes since its reset; 0: never."""
+        self._batch.set_stop_at_apexes(int(count), -1 if index is None else int(index))
+
+    def resume(self, index: int) -> None:
+        """Let hopper ``index``, stopped at an apex (``completed``), go on from there."""
+        self._batch.resume(index)
+
+    def read_states(self) -> dict[str, np.ndarray]:
+        """Every hopper's state at once: ``q``, ``v`` (N, 6), ``forces`` (N, 4: f_x, f_z
+        heel, toe, over the last step), ``t`` (N,) and ``running`` (N,) of bool."""
+        n = len(self)
+        out = {
+            "q": np.empty((n, 6)),
+            "v": np.empty((n, 6)),
+            "forces": np.empty((n, 4)),
+            "t": np.empty(n),
+        }
+        status = np.empty(n, dtype=np.intc)
+        self._batch.read_states(out["q"], out["v"], out["forces"], out["t"], status)
+        out["running"] = status < 0
+        return out
+
+    def set_torques(self, torques: np.ndarray) -> None:
+        """The torques every hopper (all of them
+        :class:`~hopperpin.control.passive.HeldTorque`) holds from now on, shape (N, 3) [N m]."""
+        self._batch.set_torques(np.ascontiguousarray(torques, dtype=float).reshape(len(self), 3))
+
+    def set_controller_params(
+        self, index: int, params: ControllerParams, plan: FlightPlan | None = None
+    ) -> None:
+        """New parameters for hopper ``index``'s hopping controller from now on (its
+        memory kept): what a hop-by-hop policy adjusts."""
+        controller = self.controllers[index]
+        if type(controller) is not HoppingController:
+            raise ParameterError(
+                f"hopper {index} is not run by the hopping controller", field="index", value=index
+            )
+        plan = controller.plan if plan is None else plan
+        self._batch.set_controller_params(index, asdict(params), asdict(plan))
+
+
+def _world(ground: GroundParams, pushes: Sequence[Push]) -> dict[str, Any]:
+    """The engine's description of a hopper's world: the ground law's constants, the
+    profile's polyline (hopperpin.world.terrain), the pushes."""
+    law = {f.name: getattr(ground, f.name) for f in fields(ground) if f.name != "profile"}
+    xs, zs = polyline(ground.profile)
+    phases = {name: code for code, name in enumerate(PUSH_PHASES)}
+    return {
+        "ground": law,
+        "xs": list(xs),
+        "zs": list(zs),
+        "pushes": [
+            {
+                "fx": p.force[0],
+                "fz": p.force[1],
+                "duration": p.duration,
+                "start": math.nan if p.start is None else p.start,
+                "phase": float(-1 if p.phase is None else phases[p.phase]),
+                "hop": float(p.hop),
+                "delay": p.delay,
+            }
+            for p in pushes
+        ],
+    }
+
+
+def _memory_dict(vector: list[float], controller: Controller) -> dict[str, float]:
+    if type(controller) is HoppingController:
+        return dict(zip(MEMORY_FIELDS, map(float, vector), strict=True))
+    if type(controller) is JointHold:
+        return {f"angle{j + 1}": float(x) for j, x in enumerate(vector)}
+    return {}
+
+
+def _memory_vector(memory: dict[str, float], controller: Controller) -> list[float]:
+    if type(controller) is HoppingController:
+        missing = set(MEMORY_FIELDS) - set(memory)
+        if missing:
+            raise ParameterError(
+                f"controller memory lacks {sorted(missing)}", field="controller", value=memory
+            )
+        return [float(memory[k]) for k in MEMORY_FIELDS]
+    if type(controller) is JointHold and memory:
+        return [float(memory[f"angle{j + 1}"]) for j in range(3)]
+    return []
+
+
+def _state_from(d: dict[str, Any], controller: Controller) -> HopperState:
+    return HopperState(
+        t=float(d["t"]),
+        q=tuple(d["q"]),
+        v=tuple(d["v"]),
+        a=tuple(d["a"]),
+        ground=tuple(d["ground"]),
+        controller=_memory_dict(d["memory"], controller),
+    )
+
+
+def _callbacks(
+    controller: Controller,
+) -> tuple[Callable[..., None], Callable[..., tuple], Callable[..., float] | None]:
+    """reset(t, q, v), compute(t, q, v) and event_value(q, v) (or None) for the engine,
+    around a Python controller."""
+
+    def reset(t: float, q: list[float], v: list[float]) -> None:
+        controller.reset(t, np.array(q), np.array(v))
+
+    def compute(t: float, q: list[float], v: list[float]) -> tuple:
+        tau = checked_torques(controller, t, np.array(q), np.array(v))
+        phase, spring_force, spring_stiffness, G = telemetry(controller)
+        return (
+            tau.tolist(),
+            phase,
+            spring_force.tolist(),
+            spring_stiffness,
+            None if G is None else G.ravel().tolist(),
+        )
+
+    event = getattr(controller, "event_value", None)
+
+    def event_value(q: list[float], v: list[float]) -> float:
+        assert event is not None
+        return float(event(np.array(q), np.array(v)))
+
+    return reset, compute, None if event is None else event_value

@@ -1,0 +1,1 @@
+"""Figures: the paper's, a sweep's and the robustness maps (matplotlib, lazily)."""

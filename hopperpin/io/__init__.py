@@ -1,0 +1,1 @@
+"""Files for other tools: the MJCF export and a run's output folder."""

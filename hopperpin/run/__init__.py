@@ -1,0 +1,1 @@
+"""A run's whole description: the configuration, its overrides, TOML, the scenarios."""

@@ -1,0 +1,201 @@
+// The run loop: one hopper stepped, checked and logged from start to end, and
+// a batch of hoppers run on threads that need no Python.
+//
+// Python counterpart: hopperpin/engine/reference.py (the readable reference loop).
+// The step itself is integrators.hpp; the laws are contact.hpp, hopping.hpp
+// and passive.hpp.
+#pragma once
+
+#include <atomic>
+#include <cstdint>
+#include <exception>
+#include <functional>
+#include <initializer_list>
+#include <memory>
+#include <variant>
+#include <vector>
+
+#include <pinocchio/multibody/data.hpp>
+
+#include "world/contact.hpp"
+#include "control/hopping.hpp"
+#include "engine/hops.hpp"
+#include "engine/integrators.hpp"
+#include "control/passive.hpp"
+#include "world/pushes.hpp"
+#include "world/terrain.hpp"
+#include "robot/robot.hpp"
+
+namespace hopperpin {
+
+// Thrown by a controller's call to stop the run as interrupted (a Python
+// controller that raised KeyboardInterrupt: Ctrl-C while it ran).
+struct ControllerInterrupt {};
+
+// A controller written in Python, called back at the control period (the
+// bindings wrap the call so that it takes the GIL).
+struct CallbackController {
+  std::function<void(double, const double*, const double*)> reset;
+  std::function<void(double, const double*, const double*, ControlOutput&)> compute;
+  // The controller's event_value(q, v), if it has one (empty otherwise).
+  std::function<double(const double*, const double*)> event_value;
+};
+
+using Controller = std::variant<HoppingController, JointHold, HeldTorque, CallbackController>;
+
+constexpr double kLoadFraction = 0.1;  // hopperpin.engine.hops.LOAD_FRACTION
+
+struct Settings {
+  double dt = 1e-4;
+  long control_decimation = 1;
+  long n_steps = 0;
+  long log_every = 1;
+  int integrator = kSemiImplicitEuler;
+  double fall_hip_height = 0.25;
+  double fall_body_tilt = 1.0;
+  double blowup_speed = 1e3;
+  // A controller's event inside a step is located to this fraction of the step,
+  // in at most event_iterations trial steps (hopperpin.engine.recording).
+  double event_tolerance = 1e-6;
+  long event_iterations = 12;
+  // The contact law may store and return energy, never create it: net contact
+  // work beyond the energy the ground holds, by more than this, is a divergence.
+  double energy_slack = 1.0;
+};
+
+enum Status : int { kRunning = -1, kCompleted = 0, kFell = 1, kDiverged = 2, kInterrupted = 3 };
+
+// Why a run stopped early; Python formats the message (hopperpin.engine.compiled).
+enum Cause : int {
+  kNone = 0,
+  kNonFiniteTorque = 1,
+  kNonFiniteForce = 2,
+  kNonFiniteAcceleration = 3,
+  kOverflow = 4,
+  kBlowUp = 5,
+  kEnergy = 6,
+  kFall = 7,
+  kInterrupt = 8,
+  kControllerError = 9,
+  kApex = 10,
+};
+
+struct StopInfo {
+  int status = kRunning;
+  int cause = kNone;
+  long step = 0;
+  double t = 0.0;
+  double values[6] = {0.0};  // what the message quotes (torques, forces, speed, ...)
+};
+
+struct Event {
+  double t;
+  int8_t point;  // 0 heel, 1 toe
+  int8_t kind;   // 0 touchdown, 1 lift-off
+};
+
+// A state to continue a run from (hopperpin.engine.recording.HopperState).
+struct SavedState {
+  double t = 0.0;
+  double q[6] = {0.0}, v[6] = {0.0}, a[6] = {0.0}, ground[4] = {0.0};
+  std::vector<double> memory;  // the controller's, in its own field order
+};
+
+// Where one hopper's samples go: rows of preallocated arrays (numpy's).
+struct LogView {
+  long capacity = 0;
+  double* t = nullptr;
+  double* q = nullptr;               // (capacity, 6)
+  double* v = nullptr;               // (capacity, 6)
+  double* a = nullptr;               // (capacity, 6)
+  double* tau = nullptr;             // (capacity, 3)
+  double* contact_force = nullptr;   // (capacity, 4)
+  double* contact_impulse = nullptr; // (capacity, 4)
+  double* ground = nullptr;          // (capacity, 4)
+  int8_t* contact_mode = nullptr;    // (capacity, 2)
+  int8_t* phase = nullptr;           // (capacity)
+  double* spring_force = nullptr;    // (capacity, 2)
+  double* spring_stiffness = nullptr;
+  double* actuator_work = nullptr;
+  double* contact_work = nullptr;
+  double* contact_normal = nullptr;  // (capacity, 4)
+  double* push_force = nullptr;      // (capacity, 2)
+  double* push_work = nullptr;
+  double* push_impulse = nullptr;    // (capacity, 2)
+};
+
+class Hopper {
+ public:
+  Hopper(const Robot* robot, const GroundParams& ground, std::shared_ptr<const Terrain> terrain,
+         std::vector<PushSpec> pushes, Controller controller, const Settings& settings);
+
+  // Starts from (q0, v0) at t0 with the ground at rest; the controller is reset
+  // and called once, so that sample 0 holds its output at t0.
+  void reset(const double q0[6], const double v0[6], double t0, pinocchio::Data& data);
+  // One physics step. Returns false, and leaves the state as it was, if the
+  // step would make it non-finite (the cause is in `stop`).
+  bool step(pinocchio::Data& data);
+  // Runs from the current state for `steps` steps (or until it stops),
+  // logging into `log` if not null. If the steps run out, the stop is kCompleted
+  // with `finish`, and the hopper goes on running without.
+  void run(pinocchio::Data& data, const LogView* log, long steps, bool finish,
+           const std::atomic<bool>& interrupt, std::atomic<long>& steps_done);
+  // Continue from a saved state: the controller's memory restored (not reset) and
+  // called once there; the step count, events and hop record afresh.
+  void set_state(const SavedState& s, pinocchio::Data& data);
+  std::vector<double> memory() const;
+
+  double hip_height();
+  double body_tilt() const;
+
+  const Robot* robot;
+  GroundContact contact;
+  std::shared_ptr<const Terrain> terrain;  // shared with the controller's foot switch
+  std::vector<PushSpec> push_specs;
+  PushSchedule pushes;
+  Controller controller;
+  Settings settings;
+  std::unique_ptr<ChainCache> chain;  // the chain at the current state, shared (kinematics.hpp)
+  StepState state;
+  ControlOutput control;
+  double t0 = 0.0;
+  double t = 0.0;
+  long step_index = 0;
+  StopInfo stop;
+  long recorded = 0;
+  std::vector<Event> events;
+  std::exception_ptr error;  // a Python controller's exception, if it raised
+  long events_located = 0;
+  HopRecorder hops;
+  std::vector<SavedState> apexes;
+  long stop_at_apexes = 0;  // stop (kCompleted) once this many apexes are passed; 0: never
+
+ private:
+  void call_controller(pinocchio::Data& data, double at, const StepState& st);
+  StepState advanced(const StepState& from, double t_from, double h, pinocchio::Data& data) const;
+  double event_value(const StepState& st);
+  StepState split_at_event(double g_start, double g_end, const StepState& full,
+                           pinocchio::Data& data);
+  double event_start_ = 0.0;
+  void record(const LogView* log);
+  // The hop recorder after a step (prev: the state before it, or null at a start);
+  // true if the run must stop at the apex just passed.
+  bool observe(const double* prev_t, const StepState* prev);
+  void restore_memory(const std::vector<double>& memory);
+  // A run's bookkeeping afresh from time `start` (reset and set_state).
+  void start_afresh(double start);
+  // The checks after a committed step; true if the run must stop.
+  bool check_after_step();
+  void set_stop(int status, int cause, std::initializer_list<double> values);
+  long last_recorded_step_ = -1;
+};
+
+// Runs every hopper to its end on `threads` threads (the calling thread
+// included), each taking the next hopper not yet run. Python is not touched
+// unless a hopper has a CallbackController.
+// `logs` empty: no samples. A hopper already stopped is not run.
+void run_batch(std::vector<Hopper>& hoppers, const std::vector<LogView>& logs, long steps,
+               bool finish, int threads, const std::atomic<bool>& interrupt,
+               std::atomic<long>& steps_done);
+
+}  // namespace hopperpin

@@ -1,0 +1,360 @@
+#include "engine/integrators.hpp"
+
+#include <algorithm>
+#include <utility>
+
+#include <pinocchio/algorithm/aba.hpp>
+#include <pinocchio/algorithm/crba.hpp>
+#include <pinocchio/algorithm/rnea.hpp>
+
+namespace hopperpin {
+
+namespace {
+
+using ConstRef = Eigen::Ref<const Eigen::VectorXd>;
+
+struct PointContact {
+  TerrainContact c;
+  double v_t, v_n;
+};
+
+// _point: the feature at the point with lever l, and its tangential and normal velocity.
+PointContact point_contact(const World& w, const double* q, const double* v, const Lever& l) {
+  const double vx = v[0] + v[2] * l.z, vz = v[1] - v[2] * l.x;
+  const TerrainContact c = w.terrain->locate(q[0] + l.x, q[1] + l.z);
+  return {c, vx * c.n_z + vz * -c.n_x, vx * c.n_x + vz * c.n_z};
+}
+
+void apply_ground_law(const World& w, StepState& st, const Lever levers[2], double h) {
+  for (int i = 0; i < 2; ++i) {
+    const PointContact p = point_contact(w, st.q, st.v, levers[i]);
+    const ContactResult r =
+        w.contact->evaluate(p.c.distance, p.v_t, p.v_n, st.ground[2 * i], st.ground[2 * i + 1], h);
+    st.forces[2 * i] = r.f_cx * p.c.n_z + r.f_cz * p.c.n_x;
+    st.forces[2 * i + 1] = r.f_cx * -p.c.n_x + r.f_cz * p.c.n_z;
+    st.ground[2 * i] = r.x_g;
+    st.ground[2 * i + 1] = r.z_g;
+    st.modes[i] = r.mode;
+    st.normals[2 * i] = p.c.n_x;
+    st.normals[2 * i + 1] = p.c.n_z;
+  }
+}
+
+// push_at: the pushes' generalized force at q and t (false if none acts).
+bool push_at(const Robot& r, const World& w, StepState& st, const double* q, double t,
+             double Q[6]) {
+  double fx = 0.0, fz = 0.0;
+  if (!w.pushes->empty()) w.pushes->force(t, fx, fz);
+  st.push_force[0] = fx;
+  st.push_force[1] = fz;
+  if (fx == 0.0 && fz == 0.0) return false;
+  const double zeros[6] = {0.0, 0.0, 0.0, 0.0, 0.0, 0.0};
+  generalized_push(evaluate_chain(r, q, zeros, true), fx, fz, Q);
+  return true;
+}
+
+void aba(const Robot& r, pinocchio::Data& data, const double* q, const double* v,
+         const double* forces, const Lever levers[2], const double tau[3], const double* push,
+         double a[6]) {
+  const double* f = forces;
+  Eigen::VectorXd Q(6);
+  Q[0] = f[0] + f[2];
+  Q[1] = f[1] + f[3];
+  Q[2] = (f[0] * levers[0].z - f[1] * levers[0].x) + (f[2] * levers[1].z - f[3] * levers[1].x);
+  Q[3] = tau[0];
+  Q[4] = tau[1];
+  Q[5] = tau[2];
+  if (push != nullptr) {
+    for (int k = 0; k < 6; ++k) Q[k] += push[k];
+  }
+  const Eigen::Map<const Eigen::VectorXd> qv(q, 6), vv(v, 6);
+  const Eigen::VectorXd& acc = pinocchio::aba(r.model, data, ConstRef(qv), ConstRef(vv),
+                                              ConstRef(Q), pinocchio::Convention::WORLD);
+  for (int i = 0; i < 6; ++i) a[i] = acc[i];
+}
+
+void bookkeep(StepState& st, const double v0[6], double dt, const Lever levers[2],
+              const double* push) {
+  const double xd = v0[0], zd = v0[1], betad = v0[2];
+  const double th1d = v0[3], th2d = v0[4], th3d = v0[5];
+  const double xd1 = st.v[0], zd1 = st.v[1], betad1 = st.v[2];
+  const double th1d1 = st.v[3], th2d1 = st.v[4], th3d1 = st.v[5];
+  const double t1 = st.tau[0], t2 = st.tau[1], t3 = st.tau[2];
+  double P_act = t1 * th1d + t2 * th2d + t3 * th3d;
+  P_act += t1 * th1d1 + t2 * th2d1 + t3 * th3d1;
+  st.work_actuator += 0.5 * dt * P_act;
+  const double* f = st.forces;
+  double P_contact = 0.0;
+  for (int i = 0; i < 2; ++i) {
+    const double f_x = f[2 * i], f_z = f[2 * i + 1];
+    st.impulse[2 * i] += dt * f_x;
+    st.impulse[2 * i + 1] += dt * f_z;
+    P_contact += f_x * (xd + betad * levers[i].z) + f_z * (zd - betad * levers[i].x);
+  }
+  for (int i = 0; i < 2; ++i) {
+    const double f_x = f[2 * i], f_z = f[2 * i + 1];
+    if (f_x != 0.0 || f_z != 0.0) {
+      P_contact += f_x * (xd1 + betad1 * levers[i].z) + f_z * (zd1 - betad1 * levers[i].x);
+    }
+  }
+  st.work_contact += 0.5 * dt * P_contact;
+  st.push_impulse[0] += dt * st.push_force[0];
+  st.push_impulse[1] += dt * st.push_force[1];
+  if (push != nullptr) {
+    double P_push = 0.0;
+    for (int k = 0; k < 6; ++k) P_push += push[k] * v0[k];
+    for (int k = 0; k < 6; ++k) P_push += push[k] * st.v[k];
+    st.work_push += 0.5 * dt * P_push;
+  }
+}
+
+void advance(StepState& st, double dt, const Lever levers[2], const double* push) {
+  double v0[6];
+  std::copy(st.v, st.v + 6, v0);
+  for (int i = 0; i < 6; ++i) st.v[i] = st.v[i] + dt * st.a[i];
+  for (int i = 0; i < 6; ++i) st.q[i] = st.q[i] + dt * st.v[i];
+  bookkeep(st, v0, dt, levers, push);
+}
+
+void linearly_implicit_update(const Robot& r, pinocchio::Data& data, const World& w,
+                              StepState& st, const Lever levers[2], const double tau[3],
+                              const double (*G)[6], double dt, const double* push) {
+  const GroundParams& p = w.contact->params();
+  const double K_n = p.normal_stiffness, D_n = p.normal_damping;
+  const double c_t = p.tangential_stiffness * dt + p.tangential_damping;
+  const double mu = p.friction_coefficient;
+  double* f = st.forces;
+  const Eigen::Map<const Eigen::VectorXd> qv(st.q, 6), vv(st.v, 6);
+  pinocchio::crba(r.model, data, ConstRef(qv), pinocchio::Convention::LOCAL);
+  data.M.triangularView<Eigen::StrictlyLower>() =
+      data.M.transpose().triangularView<Eigen::StrictlyLower>();
+  const Eigen::VectorXd& nle =
+      pinocchio::nonLinearEffects(r.model, data, ConstRef(qv), ConstRef(vv));
+  double M[6][6], h[6];
+  for (int i = 0; i < 6; ++i) {
+    h[i] = nle[i];
+    for (int j = 0; j < 6; ++j) M[i][j] = data.M(i, j);
+  }
+  const double* vs = st.v;
+  double frames[2][4];  // tx, tz, nx, nz
+  double f0[4];
+  bool active[2], slip[2];
+  double rows[2][2][6];  // Jt, Jn
+  double Jv[2][2];
+  for (int i = 0; i < 2; ++i) {
+    const double nx = st.normals[2 * i], nz = st.normals[2 * i + 1];
+    frames[i][0] = nz;
+    frames[i][1] = -nx;
+    frames[i][2] = nx;
+    frames[i][3] = nz;
+    const double tx = frames[i][0], tz = frames[i][1];
+    const double fx = f[2 * i], fz = f[2 * i + 1];
+    f0[2 * i] = fx * tx + fz * tz;
+    f0[2 * i + 1] = fx * nx + fz * nz;
+  }
+  for (int i = 0; i < 2; ++i) {
+    active[i] = f0[2 * i + 1] > 0.0;
+    slip[i] = st.modes[i] == kSlip;
+    const double r_x = levers[i].x, r_z = levers[i].z;
+    const double tx = frames[i][0], tz = frames[i][1], nx = frames[i][2], nz = frames[i][3];
+    const double jx[6] = {1.0, 0.0, r_z, 0.0, 0.0, 0.0};
+    const double jz[6] = {0.0, 1.0, -r_x, 0.0, 0.0, 0.0};
+    for (int k = 0; k < 6; ++k) {
+      rows[i][0][k] = tx * jx[k] + tz * jz[k];
+      rows[i][1][k] = nx * jx[k] + nz * jz[k];
+    }
+    const double px = vs[0] + r_z * vs[2], pz = vs[1] - r_x * vs[2];
+    Jv[i][0] = tx * px + tz * pz;
+    Jv[i][1] = nx * px + nz * pz;
+  }
+  double dv[6] = {0.0};
+  double local[4] = {0.0, 0.0, 0.0, 0.0};
+  for (int iteration = 0; iteration < 4; ++iteration) {
+    double A[6][6] = {};
+    double b[6] = {0.0, 0.0, 0.0, tau[0], tau[1], tau[2]};
+    if (push != nullptr) {
+      for (int rr = 0; rr < 6; ++rr) b[rr] += push[rr];
+    }
+    if (G != nullptr) {
+      for (int rr = 0; rr < 3; ++rr)
+        for (int c = 0; c < 6; ++c) A[3 + rr][c] += G[rr][c];
+    }
+    for (int i = 0; i < 2; ++i) {
+      if (!active[i]) continue;
+      const double* Jt = rows[i][0];
+      const double* Jn = rows[i][1];
+      const double ft0 = f0[2 * i], fn0 = f0[2 * i + 1];
+      const double k_n = -(K_n * dt + D_n);
+      const double cn = -K_n * dt * Jv[i][1];
+      for (int rr = 0; rr < 6; ++rr) {
+        b[rr] += (fn0 + cn) * Jn[rr];
+        for (int c = 0; c < 6; ++c) A[rr][c] += Jn[rr] * (k_n * Jn[c]);
+      }
+      if (slip[i]) {
+        const double sign = ft0 > 0.0 ? 1.0 : -1.0;
+        for (int rr = 0; rr < 6; ++rr) {
+          b[rr] += sign * mu * (fn0 + cn) * Jt[rr];
+          for (int c = 0; c < 6; ++c) A[rr][c] += sign * mu * (Jt[rr] * (k_n * Jn[c]));
+        }
+      } else {
+        for (int rr = 0; rr < 6; ++rr) {
+          b[rr] += ft0 * Jt[rr];
+          for (int c = 0; c < 6; ++c) A[rr][c] -= c_t * (Jt[rr] * Jt[c]);
+        }
+      }
+    }
+    double system[6][6];
+    for (int rr = 0; rr < 6; ++rr) {
+      for (int c = 0; c < 6; ++c) system[rr][c] = M[rr][c] - dt * A[rr][c];
+      dv[rr] = dt * (b[rr] - h[rr]);
+    }
+    solve_linear(system, dv);
+    bool changed = false;
+    for (int i = 0; i < 2; ++i) {
+      if (!active[i]) continue;
+      const double r_x = levers[i].x, r_z = levers[i].z;
+      const double tx = frames[i][0], tz = frames[i][1], nx = frames[i][2], nz = frames[i][3];
+      const double px = dv[0] + r_z * dv[2], pz = dv[1] - r_x * dv[2];
+      const double fn = f0[2 * i + 1] - K_n * dt * Jv[i][1] - (K_n * dt + D_n) * (nx * px + nz * pz);
+      if (fn < 0.0) {
+        active[i] = false;
+        changed = true;
+        continue;
+      }
+      double ft;
+      if (slip[i]) {
+        ft = (f0[2 * i] > 0.0 ? 1.0 : -1.0) * mu * fn;
+      } else {
+        ft = f0[2 * i] - c_t * (tx * px + tz * pz);
+        if (std::abs(ft) > mu * fn) {
+          slip[i] = true;
+          f0[2 * i] = ft;
+          changed = true;
+          continue;
+        }
+      }
+      local[2 * i] = ft;
+      local[2 * i + 1] = fn;
+    }
+    if (!changed) break;
+  }
+  for (int i = 0; i < 2; ++i) {
+    const double tx = frames[i][0], tz = frames[i][1], nx = frames[i][2], nz = frames[i][3];
+    const double ft = active[i] ? local[2 * i] : 0.0;
+    const double fn = active[i] ? local[2 * i + 1] : 0.0;
+    f[2 * i] = ft * tx + fn * nx;
+    f[2 * i + 1] = ft * tz + fn * nz;
+    st.modes[i] = !active[i] ? kFree : (slip[i] ? kSlip : kStick);
+    if (active[i]) {
+      const double r_x = levers[i].x, r_z = levers[i].z;
+      const double ex = (vs[0] + dv[0]) + r_z * (vs[2] + dv[2]);
+      const double ez = (vs[1] + dv[1]) - r_x * (vs[2] + dv[2]);
+      st.ground[2 * i + 1] += dt * (nx * ex + nz * ez);
+      if (!slip[i]) {
+        const double px = dv[0] + r_z * dv[2], pz = dv[1] - r_x * dv[2];
+        st.ground[2 * i] += dt * (tx * px + tz * pz);
+      }
+    }
+  }
+  for (int i = 0; i < 6; ++i) st.a[i] = dv[i] / dt;
+  for (int rr = 0; rr < 3; ++rr) {
+    double s = tau[rr];
+    if (G != nullptr) {
+      for (int c = 0; c < 6; ++c) s += G[rr][c] * dv[c];
+    }
+    st.tau[rr] = s;
+  }
+}
+
+void midpoint_update(const Robot& r, pinocchio::Data& data, const World& w, StepState& st,
+                     const double tau[3], double t, double h) {
+  double q0[6], v0[6], q_mid[6], v_mid[6];
+  std::copy(st.q, st.q + 6, q0);
+  std::copy(st.v, st.v + 6, v0);
+  const double half = 0.5 * h;
+  for (int i = 0; i < 6; ++i) q_mid[i] = q0[i] + half * v0[i];
+  for (int i = 0; i < 6; ++i) v_mid[i] = v0[i] + half * st.a[i];
+  Lever levers[2];
+  contact_levers(r, q_mid[2], levers);
+  const double z_g[2] = {st.ground[1], st.ground[3]};
+  TerrainContact features[2];
+  for (int i = 0; i < 2; ++i) {
+    const PointContact p = point_contact(w, q_mid, v_mid, levers[i]);
+    const ContactResult c = w.contact->evaluate_midpoint(p.c.distance, p.v_t, p.v_n,
+                                                         st.ground[2 * i], st.ground[2 * i + 1], h);
+    st.forces[2 * i] = c.f_cx * p.c.n_z + c.f_cz * p.c.n_x;
+    st.forces[2 * i + 1] = c.f_cx * -p.c.n_x + c.f_cz * p.c.n_z;
+    st.ground[2 * i] = c.x_g;
+    st.modes[i] = c.mode;
+    st.normals[2 * i] = p.c.n_x;
+    st.normals[2 * i + 1] = p.c.n_z;
+    features[i] = p.c;
+  }
+  double push[6];
+  const bool pushed = push_at(r, w, st, q_mid, t + half, push);
+  aba(r, data, q_mid, v_mid, st.forces, levers, tau, pushed ? push : nullptr, st.a);
+  std::copy(tau, tau + 3, st.tau);
+  for (int i = 0; i < 6; ++i) st.v[i] = v0[i] + h * st.a[i];
+  for (int i = 0; i < 6; ++i) st.q[i] = q_mid[i] + half * st.v[i];
+  Lever end[2];
+  contact_levers(r, st.q[2], end);
+  const double x1 = st.q[0], z1 = st.q[1];
+  for (int i = 0; i < 2; ++i) {
+    const TerrainContact& c = features[i];
+    const double distance = (x1 + end[i].x - c.c_x) * c.n_x + (z1 + end[i].z - c.c_z) * c.n_z;
+    st.ground[2 * i + 1] = w.contact->surface_after(z_g[i], distance, h);
+  }
+  bookkeep(st, v0, h, levers, pushed ? push : nullptr);
+}
+
+}  // namespace
+
+void step(int integrator, const Robot& r, pinocchio::Data& data, const World& world,
+          StepState& st, const double tau[3], const double (*G)[6], double t, double h) {
+  if (integrator == kMidpoint) {
+    midpoint_update(r, data, world, st, tau, t, h);
+    return;
+  }
+  Lever levers[2];
+  contact_levers(r, st.q[2], levers);
+  apply_ground_law(world, st, levers, h);
+  double push[6];
+  const bool pushed = push_at(r, world, st, st.q, t, push);
+  const double* push_q = pushed ? push : nullptr;
+  if (integrator == kLinearlyImplicitEuler) {
+    linearly_implicit_update(r, data, world, st, levers, tau, G, h, push_q);
+  } else {
+    aba(r, data, st.q, st.v, st.forces, levers, tau, push_q, st.a);
+    std::copy(tau, tau + 3, st.tau);
+  }
+  advance(st, h, levers, push_q);
+}
+
+void solve_linear(double A[6][6], double b[6]) {
+  const int n = 6;
+  for (int col = 0; col < n; ++col) {
+    int pivot = col;
+    for (int row = col + 1; row < n; ++row) {
+      if (std::abs(A[row][col]) > std::abs(A[pivot][col])) pivot = row;
+    }
+    if (pivot != col) {
+      for (int k = 0; k < n; ++k) std::swap(A[col][k], A[pivot][k]);
+      std::swap(b[col], b[pivot]);
+    }
+    const double inv = A[col][col];
+    for (int row = col + 1; row < n; ++row) {
+      const double factor = A[row][col] / inv;
+      if (factor != 0.0) {
+        for (int k = col; k < n; ++k) A[row][k] -= factor * A[col][k];
+        b[row] -= factor * b[col];
+      }
+    }
+  }
+  for (int col = n - 1; col >= 0; --col) {
+    double s = b[col];
+    for (int k = col + 1; k < n; ++k) s -= A[col][k] * b[k];
+    b[col] = s / A[col][col];
+  }
+}
+
+}  // namespace hopperpin
