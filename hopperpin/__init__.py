@@ -23,7 +23,9 @@ to it. The main entry points:
 
 from __future__ import annotations
 
+from hopperpin.analysis.gait import gait_stability
 from hopperpin.analysis.metrics import HopMetrics, hop_metrics
+from hopperpin.analysis.stability import find_fixed_point, floquet_multipliers
 from hopperpin.control import (
     FlightPlan,
     HeldTorque,
@@ -32,6 +34,8 @@ from hopperpin.control import (
     Phase,
     ZeroTorque,
 )
+from hopperpin.control.registry import controller_kinds, register_controller
+from hopperpin.engine.batch import BatchSimulator
 from hopperpin.engine.results import SimResult
 from hopperpin.engine.sim import Simulator, simulate
 from hopperpin.exceptions import (
@@ -58,9 +62,22 @@ from hopperpin.run.scenarios import (
 
 __version__ = "0.1.0"
 
+#: Names whose modules load on first use (they import the sweeps' machinery).
+_LAZY = {"run_sweep": "hopperpin.sweeps.run", "load_sweep_spec": "hopperpin.sweeps.spec"}
+
+
+def __getattr__(name: str) -> object:
+    if name in _LAZY:
+        import importlib
+
+        return getattr(importlib.import_module(_LAZY[name]), name)
+    raise AttributeError(f"module 'hopperpin' has no attribute {name!r}")
+
+
 __all__ = [
     "COORDINATE_NAMES",
     "SCENARIOS",
+    "BatchSimulator",
     "ConfigError",
     "ControllerParams",
     "EngineUnavailable",
@@ -89,11 +106,18 @@ __all__ = [
     "ZeroTorque",
     "__version__",
     "check_step_size",
+    "controller_kinds",
     "default_urdf_path",
     "dump_config",
+    "find_fixed_point",
+    "floquet_multipliers",
+    "gait_stability",
     "get_scenario",
     "hop_metrics",
     "load_config",
     "load_model",
+    "load_sweep_spec",
+    "register_controller",
+    "run_sweep",
     "simulate",
 ]

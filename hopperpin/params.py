@@ -74,6 +74,10 @@ def field_kinds(cls: type) -> dict[str, str]:
             kinds[f.name] = "bool"
         elif hints[f.name] is str:
             kinds[f.name] = "str"
+        elif hints[f.name] is float:  # a user's dataclass, with no metadata
+            kinds[f.name] = "float"
+        elif hints[f.name] is int:
+            kinds[f.name] = "int"
     return kinds
 
 

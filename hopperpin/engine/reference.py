@@ -306,6 +306,10 @@ class ReferenceHopper:
             return True
         return False
 
+    def controller_memory(self) -> dict[str, float]:
+        """The controller's memory now (empty for a controller that keeps none)."""
+        return self._memory()
+
     def _memory(self) -> dict[str, float]:
         c = self.controller
         if isinstance(c, HoppingController):

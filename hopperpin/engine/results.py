@@ -253,6 +253,8 @@ class RunRecord:
         sim: The simulation settings.
         ground: The ground law's parameters and the ground's shape.
         controller: The controller's class name.
+        controller_kind: The registered kind it was built as
+            (:mod:`hopperpin.control.registry`), if the run came from a configuration.
         controller_params: The hopping controller's parameters (None for the others).
         flight_plan: Its flight plan (None for the others).
         total_mass: The robot's mass [kg].
@@ -282,6 +284,7 @@ class RunRecord:
     events_located: int = 0
     controller_params: ControllerParams | None = None
     flight_plan: FlightPlan | None = None
+    controller_kind: str | None = None
     pushes: tuple[Push, ...] = ()
     scenario: str | None = None
     config: dict[str, Any] | None = None

@@ -23,7 +23,7 @@ import numpy as np
 
 from hopperpin.control.base import Controller
 from hopperpin.engine.compiled import CompiledBatch
-from hopperpin.engine.recording import allocate_log, make_result
+from hopperpin.engine.recording import HopperState, allocate_log, make_result
 from hopperpin.engine.reference import ReferenceHopper
 from hopperpin.engine.results import SimResult
 from hopperpin.exceptions import ParameterError
@@ -180,6 +180,40 @@ class Simulator:
     work_contact = property(
         lambda self: self._snapshot()["work_contact"], doc="Work of the contact forces [J]."
     )
+
+    def state(self) -> HopperState:
+        """The state now, with the controller's memory: what :meth:`set_state` continues
+        from (in this simulator or another one of the same controller kind)."""
+        snap = self._snapshot()
+        if self._reference is not None:
+            memory = self._reference.controller_memory()
+        else:
+            assert self._compiled is not None
+            memory = self._compiled.memory(0)
+        return HopperState(
+            t=float(snap["t"]),
+            q=tuple(map(float, snap["q"])),
+            v=tuple(map(float, snap["v"])),
+            a=tuple(map(float, snap["a"])),
+            ground=tuple(map(float, snap["ground"])),
+            controller=memory,
+        )
+
+    def set_state(self, state: HopperState) -> None:
+        """Continue from ``state`` (from :meth:`state`, or an apex of a batch): the robot,
+        the ground and the controller's memory as given, the controller called once there
+        (not reset); the step count afresh.
+
+        Raises:
+            ParameterError: The memory does not fit the controller (missing fields, or a
+                controller that keeps no memory given some).
+        """
+        if self._reference is not None:
+            self._reference.set_state(state)
+        else:
+            assert self._compiled is not None
+            self._compiled.set_state(0, state)
+        self._state = None
 
     # ------------------------------------------------------------------ running
     def run(

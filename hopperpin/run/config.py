@@ -5,7 +5,7 @@ names a shipped scenario as its base and overrides some of its fields::
 
     scenario = "in_place"         # base scenario (default "paper")
     name = "soft_ground"          # stored with the results (default: the file's stem)
-    controller_kind = "hopping"   # "hopping", "hold" or "zero"
+    controller_kind = "hopping"   # a registered kind: "hopping", "hold", "zero", ...
 
     [model]
     path = "../urdf/hopper.urdf"  # relative to this file's folder (default: shipped model)
@@ -81,6 +81,7 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
+from hopperpin.control.registry import controller_kinds
 from hopperpin.exceptions import ConfigError, ParameterError, did_you_mean, format_value, type_name
 from hopperpin.params import field_kinds
 from hopperpin.robot.model import COORDINATE_NAMES
@@ -307,11 +308,11 @@ def dump_config(cfg: RunConfig) -> str:
         The TOML text; ``load_config`` of it gives a RunConfig equal to ``cfg``
         (with ``model_path`` absolute).
     """
-    kind_meta = next(f for f in fields(RunConfig) if f.name == "controller_kind").metadata
+    kinds = ", ".join(controller_kinds())
     lines = [
         "# hopperpin run configuration (read with hopperpin.run.config.load_config).",
         f"name = {_string(cfg.name)}",
-        f"controller_kind = {_string(cfg.controller_kind)}{_comment(kind_meta)}",
+        f"controller_kind = {_string(cfg.controller_kind)}  # one of: {kinds}",
         "",
         "[model]",
     ]

@@ -20,6 +20,7 @@ override changes the step, the integrator, the ground or the model.
 
 from __future__ import annotations
 
+import functools
 import math
 import numbers
 import os
@@ -33,8 +34,7 @@ from typing import Any
 import numpy as np
 
 from hopperpin.control.base import Controller
-from hopperpin.control.hopping import HoppingController
-from hopperpin.control.passive import JointHold, ZeroTorque
+from hopperpin.control.registry import get_controller_kind
 from hopperpin.engine.results import SimResult
 from hopperpin.engine.sim import simulate
 from hopperpin.exceptions import (
@@ -64,7 +64,8 @@ PAPER_INITIAL_Q: tuple[float, ...] = (0.0, 0.5, 0.0, math.pi / 6, -math.pi / 3, 
 #: results are computed at (see ``SimParams.control_period``).
 CONTROL_PERIOD = 1.0e-4
 
-#: Controller kinds a RunConfig can name.
+#: The shipped controller kinds (any kind registered with
+#: :func:`hopperpin.control.registry.register_controller` can be named too).
 CONTROLLERS: tuple[str, ...] = ("hopping", "hold", "zero")
 
 
@@ -124,8 +125,12 @@ class RunConfig:
 
     Attributes:
         name: Scenario name, stored with the results.
-        controller_kind: ``"hopping"`` (Section III), ``"hold"`` (joints held by
-            the PD of eq. (21) at their initial angles) or ``"zero"`` (limp).
+        controller_kind: A registered controller kind
+            (:mod:`hopperpin.control.registry`): ``"hopping"`` (Section III), ``"hold"``
+            (joints held by the PD of eq. (21) at their initial angles), ``"zero"``
+            (limp), or one of the user's own.
+        controller: The kind's parameters, an instance of its registered dataclass
+            (:class:`~hopperpin.params.ControllerParams` for the shipped kinds).
         model_path: URDF path; ``None`` for the shipped model.
         pushes: External force pulses on the body (:class:`~hopperpin.params.Push`);
             given as a list of Push or of their fields' mappings (a TOML file's
@@ -133,10 +138,10 @@ class RunConfig:
     """
 
     name: str = "paper"
-    controller_kind: str = field(default="hopping", metadata={"choices": CONTROLLERS})
+    controller_kind: str = "hopping"
     model_path: str | None = None
     ground: GroundParams = field(default_factory=GroundParams)
-    controller: ControllerParams = field(default_factory=ControllerParams)
+    controller: Any = field(default_factory=ControllerParams)
     flight_plan: FlightPlan = field(default_factory=FlightPlan)
     sim: SimParams = field(default_factory=lambda: SimParams(control_period=CONTROL_PERIOD))
     initial: InitialState = field(default_factory=InitialState)
@@ -144,6 +149,27 @@ class RunConfig:
 
     def __post_init__(self) -> None:
         validate_fields(self)
+        kind = get_controller_kind(self.controller_kind)
+        if not isinstance(self.controller, kind.params):
+            reason = (
+                f"the {kind.name!r} kind takes {kind.params.__name__}, "
+                f"not {type_name(self.controller)}"
+            )
+            raise ParameterError(
+                f"RunConfig.controller = {format_value(self.controller)}: {reason}",
+                field="controller",
+                value=self.controller,
+                reason=reason,
+            )
+        try:
+            kind.check_params(self.controller)
+        except ParameterError as exc:
+            raise ParameterError(
+                f"RunConfig.controller.{exc.field} = {format_value(exc.value)}: {exc.reason}",
+                field=f"controller.{exc.field}",
+                value=exc.value,
+                reason=exc.reason,
+            ) from None
         object.__setattr__(self, "pushes", as_pushes(self.pushes))
         path = self.model_path
         if path is None:
@@ -169,13 +195,8 @@ class RunConfig:
         return load_model(self.model_path)
 
     def build_controller(self, hopper: HopperModel) -> Controller:
-        """A fresh controller of the configured kind."""
-        if self.controller_kind == "hopping":
-            return HoppingController(hopper, self.controller, self.flight_plan)
-        if self.controller_kind == "hold":
-            c = self.controller
-            return JointHold(np.array(self.initial.q[3:]), kp=c.flight_kp, kd=c.flight_kd)
-        return ZeroTorque()
+        """A fresh controller of the configured kind, from its registered factory."""
+        return get_controller_kind(self.controller_kind).build(hopper, self.controller, self)
 
     def to_dict(self) -> dict[str, Any]:
         """JSON-able description (stored in the results' record)."""
@@ -195,7 +216,11 @@ class RunConfig:
             sim=self.sim,
             pushes=self.pushes,
             progress=progress,
-            info={"scenario": self.name, "config": self.to_dict()},
+            info={
+                "scenario": self.name,
+                "config": self.to_dict(),
+                "controller_kind": self.controller_kind,
+            },
         )
 
     def with_changes(self, **changes: Any) -> RunConfig:
@@ -207,14 +232,15 @@ class RunConfig:
         return replace(self, **changes)
 
     @classmethod
-    def field_names(cls) -> tuple[str, ...]:
+    def field_names(cls, controller_kind: str = "hopping") -> tuple[str, ...]:
         """Every dotted field name :meth:`with_overrides` takes, in the order of the fields.
 
         ``name``, ``controller_kind``, ``model.path``, then ``ground.*`` (with the
-        ground's shape, ``ground.profile.*``), ``controller.*``, ``flight_plan.*``,
+        ground's shape, ``ground.profile.*``), ``controller.*`` (the fields of the
+        kind's parameters, by default the hopping controller's), ``flight_plan.*``,
         ``sim.*``, ``initial.q``, ``initial.v`` and ``pushes`` (the whole list).
         """
-        return tuple(_FIELDS)
+        return tuple(_field_table(get_controller_kind(controller_kind).params))
 
     def value_of(self, name: str) -> Any:
         """The value of a field by its dotted name (see :meth:`field_names`).
@@ -231,15 +257,31 @@ class RunConfig:
             ParameterError: ``name`` is not a field (with the closest field name), or an
                 index is out of range.
         """
+        table = _field_table(type(self.controller))
         if isinstance(name, str) and "[" in name:
-            base, tokens = _indexed(name)
+            base, tokens = _indexed(name, table)
             return _element(self.value_of(base), tokens, name)
-        target = _FIELDS.get(name) if isinstance(name, str) else None
+        target = table.get(name) if isinstance(name, str) else None
         if target is None:
-            reason = _unknown_field(str(name))
+            reason = _unknown_field(str(name), table)
             raise ParameterError(f"{name}: {reason}", field=str(name), value=name, reason=reason)
         group, attr = target
         return getattr(self if group is None else _group(self, group), attr)
+
+    def _with_kind(self, overrides: Mapping[str, Any], source: str | None) -> RunConfig:
+        """``self`` with the controller kind of ``overrides``, if it names one: a kind
+        whose parameters are of another class starts from their defaults, so that the
+        ``controller.*`` overrides are read as the new kind's fields."""
+        if "controller_kind" not in overrides:
+            return self
+        name = overrides["controller_kind"]
+        try:
+            kind = get_controller_kind(name)
+        except ParameterError as exc:
+            raise _override_error("controller_kind", name, exc.reason or str(exc), source) from None
+        if isinstance(self.controller, kind.params):
+            return replace(self, controller_kind=kind.name)
+        return replace(self, controller_kind=kind.name, controller=kind.default_params())
 
     def _elements_applied(self, overrides: Mapping[str, Any], source: str | None) -> dict[str, Any]:
         """``overrides`` with each element override (``pushes[0].force[0]``) folded into the
@@ -251,7 +293,7 @@ class RunConfig:
                 out[name] = value
                 continue
             try:
-                base, tokens = _indexed(name)
+                base, tokens = _indexed(name, _field_table(type(self.controller)))
                 if base in overrides:
                     reason = f"give {base} or its elements, not both"
                     raise ParameterError(f"{name}: {reason}", field=name, reason=reason)
@@ -309,11 +351,13 @@ class RunConfig:
             raise TypeError(f"overrides must be a mapping of dotted names, not {overrides!r}")
         top: dict[str, Any] = {}
         groups: dict[str, dict[str, Any]] = {}
-        overrides = self._elements_applied(overrides, source)
+        base = self._with_kind(overrides, source)
+        overrides = base._elements_applied(overrides, source)
+        table = _field_table(type(base.controller))
         for name, value in overrides.items():
-            target = _FIELDS.get(name) if isinstance(name, str) else None
+            target = table.get(name) if isinstance(name, str) else None
             if target is None:
-                raise _override_error(str(name), value, _unknown_field(str(name)), source)
+                raise _override_error(str(name), value, _unknown_field(str(name), table), source)
             group, attr = target
             if group is None:
                 top[attr] = value
@@ -331,7 +375,7 @@ class RunConfig:
             groups.setdefault("ground", {})["profile"] = profile
         for group, changes in groups.items():
             try:
-                top[group] = replace(getattr(self, group), **changes)
+                top[group] = _replaced(getattr(base, group), changes)
             except ParameterError as exc:
                 if (
                     group == "sim"
@@ -352,7 +396,7 @@ class RunConfig:
                     f"{group}.{exc.field}", exc.value, exc.reason or str(exc), source
                 ) from None
         try:
-            cfg = replace(self, **top)
+            cfg = replace(base, **top)
         except ParameterError as exc:
             dotted = "model.path" if exc.field == "model_path" else str(exc.field)
             raise _override_error(dotted, exc.value, exc.reason or str(exc), source) from None
@@ -373,19 +417,36 @@ _FIELDS: dict[str, tuple[str | None, str]] = {
     "controller_kind": (None, "controller_kind"),
     "model.path": (None, "model_path"),
 }
-for _group, _cls in (
+#: The groups of fields in order; ``controller`` stands for the selected kind's parameters.
+_GROUPS: tuple[tuple[str, type | None], ...] = (
     ("ground", GroundParams),
     ("ground.profile", GroundProfile),
-    ("controller", ControllerParams),
+    ("controller", None),
     ("flight_plan", FlightPlan),
     ("sim", SimParams),
     ("initial", InitialState),
-):
-    for _f in fields(_cls):
-        if _f.name != "profile":  # ground.profile is a group of its own
-            _FIELDS[f"{_group}.{_f.name}"] = (_group, _f.name)
-_FIELDS["pushes"] = (None, "pushes")
-del _group, _cls, _f
+)
+
+
+@functools.lru_cache(maxsize=64)
+def _field_table(controller_params: type) -> dict[str, tuple[str | None, str]]:
+    """Dotted field name -> (group attribute or None, field attribute), with the
+    ``controller.*`` fields of the given parameters class."""
+    table = dict(_FIELDS)
+    for group, cls in _GROUPS:
+        for f in fields(controller_params if cls is None else cls):
+            if f.name != "profile":  # ground.profile is a group of its own
+                table[f"{group}.{f.name}"] = (group, f.name)
+    table["pushes"] = (None, "pushes")
+    return table
+
+
+def _replaced(params: Any, changes: Mapping[str, Any]) -> Any:
+    """``dataclasses.replace(params, **changes)``, its fields then checked as every
+    parameter object's are (a user's dataclass need not check itself)."""
+    new = replace(params, **changes)
+    validate_fields(new)
+    return new
 
 #: An element path after an array field's name: ``[0].force[1]``.
 _ELEMENT_PATH = re.compile(r"(?:\[\d+\]|\.[A-Za-z_]\w*)+")
@@ -400,14 +461,17 @@ def _group(cfg: RunConfig, group: str) -> Any:
     return obj
 
 
-def _indexed(name: str) -> tuple[str, list[int | str]]:
+def _indexed(
+    name: str, table: Mapping[str, tuple[str | None, str]] | None = None
+) -> tuple[str, list[int | str]]:
     """An element's name split into its array field and its path (indices, field names)."""
+    table = _field_table(ControllerParams) if table is None else table
     base, bracket, rest = name.partition("[")
     path = bracket + rest
-    if base not in _FIELDS or not _ELEMENT_PATH.fullmatch(path):
+    if base not in table or not _ELEMENT_PATH.fullmatch(path):
         reason = (
-            _unknown_field(base)
-            if base not in _FIELDS
+            _unknown_field(base, table)
+            if base not in table
             else "an element is named by its indices, from 0, e.g. pushes[0].force[1]"
         )
         raise ParameterError(f"{name}: {reason}", field=name, value=name, reason=reason)
@@ -512,12 +576,14 @@ _RENAMED = {
 _STEP_INPUTS = frozenset({"ground", "sim.dt", "sim.integrator", "model.path"})
 
 
-def _unknown_field(name: str) -> str:
-    """Why ``name`` is not a field, with the closest field name."""
+def _unknown_field(name: str, table: Mapping[str, Any] | None = None) -> str:
+    """Why ``name`` is not a field, with the closest field name (of ``table``: by default
+    the fields with the hopping controller's)."""
+    known = _field_table(ControllerParams) if table is None else table
     if name in _RENAMED:
         return _RENAMED[name]
     group, dot, _ = name.partition(".")
-    in_group = [n for n in _FIELDS if n.startswith(group + ".")]
+    in_group = [n for n in known if n.startswith(group + ".")]
     if dot and in_group:
         leaves = [n.partition(".")[2] for n in in_group]
         return f"unknown field of {group}" + did_you_mean(
@@ -525,12 +591,12 @@ def _unknown_field(name: str) -> str:
         )
     if in_group:
         return f"{name} is a group of fields, not one; give one of them, e.g. {in_group[0]}"
-    prefixes = [n.partition(".")[0] for n in _FIELDS]
+    prefixes = [n.partition(".")[0] for n in known]
     shown = dict.fromkeys(
         n if prefixes.count(n.partition(".")[0]) == 1 else n.partition(".")[0] + ".*"
-        for n in _FIELDS
+        for n in known
     )
-    return "unknown field" + did_you_mean(name, _FIELDS, listing="fields: " + ", ".join(shown))
+    return "unknown field" + did_you_mean(name, known, listing="fields: " + ", ".join(shown))
 
 
 def _override_error(field: str, value: Any, reason: str, source: str | None) -> ParameterError:
@@ -598,7 +664,10 @@ def step_size_warning(cfg: RunConfig, hopper: HopperModel | None = None) -> str 
     )
     inertia = foot_inertia + foot_mass * (cx * cx + cz * cz)
     levers = float((hopper.contact_points_in_foot()[:, 0] ** 2).sum())
-    pitch_rate = (cfg.controller.flight_kd + g.normal_damping * levers) / inertia
+    # The ankle's damping is the shipped controllers' PD (controller.flight_kd); a kind
+    # of the user's without that field adds none of its own that is known here.
+    ankle_damping = float(getattr(cfg.controller, "flight_kd", 0.0))
+    pitch_rate = (ankle_damping + g.normal_damping * levers) / inertia
     if dt * pitch_rate > limit:
         problems.append(
             (

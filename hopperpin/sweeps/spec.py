@@ -280,7 +280,7 @@ def sweep_spec_from_dict(
     if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
         raise _error(source, "seed", seed, "must be an integer >= 0")
     base_cfg = _base(source, doc, folder, base)
-    fixed = _fields(source, "set", doc.get("set", {}))
+    fixed = _fields(source, "set", doc.get("set", {}), base_cfg)
     base_cfg = _apply(base_cfg, fixed, source)
 
     modes = [m for m in MODES if m in doc]
@@ -297,7 +297,7 @@ def sweep_spec_from_dict(
         raise _error(source, mode, table, f"must be a table [{mode}], not {type_name(table)}")
     table = dict(table)
     samples = table.pop("samples", None) if mode == "random" else None
-    swept = _fields(source, mode, table)
+    swept = _fields(source, mode, table, base_cfg)
     if not swept:
         raise _error(source, None, None, f"[{mode}] sweeps no field: give at least one")
     for field in swept:
@@ -398,13 +398,24 @@ def _base(source: str, doc: Mapping[str, Any], folder: Any, base: RunConfig | No
     return base
 
 
-def _fields(source: str, table_name: str, table: Any) -> dict[str, Any]:
-    """A table's fields by dotted name: nested tables are flattened until a field name."""
+def _fields(source: str, table_name: str, table: Any, base: RunConfig) -> dict[str, Any]:
+    """A table's fields by dotted name: nested tables are flattened until a field name.
+
+    The ``controller.*`` fields are those of the controller kind the table names, or of
+    ``base``'s kind."""
     if not isinstance(table, Mapping):
         raise _error(
             source, table_name, table, f"must be a table [{table_name}], not {type_name(table)}"
         )
-    names = set(RunConfig.field_names())
+    kind = table.get("controller_kind", base.controller_kind)
+    try:
+        names = set(RunConfig.field_names(kind))
+        if kind != base.controller_kind:
+            base = base.with_overrides({"controller_kind": kind})
+    except ParameterError as exc:
+        raise _error(
+            source, f"[{table_name}] controller_kind", kind, str(exc.reason or exc)
+        ) from None
     out: dict[str, Any] = {}
 
     def walk(prefix: str, value: Any) -> None:
@@ -423,7 +434,7 @@ def _fields(source: str, table_name: str, table: Any) -> dict[str, Any]:
                 if "[" in field:  # an element: its index is checked on the base
                     array_field(field)
                     continue
-                RunConfig().value_of(field)
+                base.value_of(field)
             except ParameterError as exc:
                 raise _error(
                     source, f"[{table_name}] {field}", out[field], str(exc.reason)
