@@ -448,6 +448,7 @@ def _replaced(params: Any, changes: Mapping[str, Any]) -> Any:
     validate_fields(new)
     return new
 
+
 #: An element path after an array field's name: ``[0].force[1]``.
 _ELEMENT_PATH = re.compile(r"(?:\[\d+\]|\.[A-Za-z_]\w*)+")
 _ELEMENT_TOKEN = re.compile(r"\[(\d+)\]|\.([A-Za-z_]\w*)")
@@ -593,8 +594,7 @@ def _unknown_field(name: str, table: Mapping[str, Any] | None = None) -> str:
         return f"{name} is a group of fields, not one; give one of them, e.g. {in_group[0]}"
     prefixes = [n.partition(".")[0] for n in known]
     shown = dict.fromkeys(
-        n if prefixes.count(n.partition(".")[0]) == 1 else n.partition(".")[0] + ".*"
-        for n in known
+        n if prefixes.count(n.partition(".")[0]) == 1 else n.partition(".")[0] + ".*" for n in known
     )
     return "unknown field" + did_you_mean(name, known, listing="fields: " + ", ".join(shown))
 
