@@ -277,3 +277,23 @@ def test_installed_packages_register_through_entry_points(tmp_path: Path) -> Non
         [sys.executable, "-c", code], capture_output=True, text=True, env=env, check=True
     )
     assert "plugged" in json.loads(out.stdout.strip().splitlines()[-1])
+
+
+def test_a_kind_that_regulates_no_speed_draws_no_desired_speed(tmp_path: Path) -> None:
+    """The hold kind regulates no speed: its sweep's line plot has no desired-speed line
+    (it once drew NaN for it), while the hopping kind's has one."""
+    from hopperpin.figures.sweeps import sweep_figures
+
+    for kind, lines in (("hold", 0), ("hopping", 1)):
+        spec = tmp_path / f"{kind}.toml"
+        spec.write_text(
+            f'scenario = "drop"\n[set]\ncontroller_kind = "{kind}"\n"sim.duration" = 0.05\n'
+            '[list]\n"ground.normal_damping" = [150.0, 200.0]\n',
+            encoding="utf-8",
+        )
+        result = hopperpin.run_sweep(
+            hopperpin.load_sweep_spec(spec), out=tmp_path / kind, workers=0
+        )
+        ax = sweep_figures(result)["sweep_lines"].axes[0]
+        labels = [line.get_label() for line in ax.get_lines()]
+        assert labels.count("desired speed") == lines, (kind, labels)

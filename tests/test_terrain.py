@@ -497,3 +497,16 @@ def test_a_fall_is_judged_above_the_ground_beneath_the_hip(hopper, height) -> No
     else:
         assert r.status == "fell" and r.hip[:, 1].min() > 0.4
         assert "hip height" in r.message
+
+
+def test_a_profile_kind_without_a_builder_is_an_error_not_rough_ground() -> None:
+    """Every declared kind has its builder, and a kind without one is refused (it was
+    once built as rough ground)."""
+    from hopperpin.params import PROFILE_KINDS
+    from hopperpin.world.terrain import PROFILE_BUILDERS, polyline
+
+    assert set(PROFILE_BUILDERS) == set(PROFILE_KINDS)
+    profile = GroundProfile()
+    object.__setattr__(profile, "kind", "lava")  # past the dataclass's own check
+    with pytest.raises(ParameterError, match=r"GroundProfile.kind = 'lava': no polyline"):
+        polyline(profile)

@@ -67,6 +67,9 @@ class ControllerKind:
         description: One line for listings and ``--help``.
         needs_config: Whether the factory reads more of the run than its parameters
             (the hopping controller reads the flight plan).
+        speed_field: The field of its parameters that is the forward speed it
+            regulates [m/s] (``desired_speed`` for the hopping controller), or None for a
+            kind that regulates none: sweeps and figures then show no speed error.
     """
 
     name: str
@@ -74,6 +77,11 @@ class ControllerKind:
     params: type
     description: str = ""
     needs_config: bool = False
+    speed_field: str | None = None
+
+    def desired_speed(self, params: Any) -> float | None:
+        """The forward speed this kind's controller regulates with ``params`` [m/s], if any."""
+        return None if self.speed_field is None else float(getattr(params, self.speed_field))
 
     def default_params(self) -> Any:
         """The parameters with every field at its default."""
@@ -110,6 +118,7 @@ def register_controller(
     *,
     description: str = "",
     needs_config: bool = False,
+    speed_field: str | None = None,
     replace: bool = False,
 ) -> ControllerKind:
     """Register a controller kind, selectable by ``controller_kind`` from then on.
@@ -124,6 +133,8 @@ def register_controller(
         description: One line for listings.
         needs_config: Call ``factory(hopper, params, config)`` with the whole run's
             configuration.
+        speed_field: The field of ``params`` that is the forward speed the controller
+            regulates [m/s], if any (sweeps report the speed error against it).
         replace: Allow replacing a kind of the same name (otherwise an error).
 
     Returns:
@@ -153,7 +164,14 @@ def register_controller(
             value=factory,
         )
     _check_params_class(kind, params)
-    entry = ControllerKind(kind, factory, params, description, needs_config)
+    if speed_field is not None and speed_field not in {f.name for f in fields(params)}:
+        raise ParameterError(
+            f"register_controller({kind!r}): speed_field {speed_field!r} is not a field of "
+            f"{params.__name__}",
+            field="speed_field",
+            value=speed_field,
+        )
+    entry = ControllerKind(kind, factory, params, description, needs_config, speed_field)
     _KINDS[kind] = entry
     return entry
 
@@ -267,6 +285,7 @@ register_controller(
     ControllerParams,
     description="the paper's hopping controller (Section III)",
     needs_config=True,
+    speed_field="desired_speed",
 )
 register_controller(
     "hold",

@@ -27,6 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
+from hopperpin.control.registry import get_controller_kind
 from hopperpin.exceptions import MissingOptionalDependency
 from hopperpin.figures.paper import save_figure
 
@@ -69,13 +70,16 @@ def _figure(nrows: int = 1, figsize: tuple[float, float] = (6.4, 4.8)) -> tuple[
     return fig, fig.subplots(nrows, 1, sharex=True, squeeze=False)[:, 0]
 
 
-def _desired(result: SweepResult) -> np.ndarray:
-    return np.array(
-        [
-            cfg.controller.desired_speed if cfg.controller_kind == "hopping" else np.nan
-            for cfg in (result.spec.configs[i] for i in result.column("run"))
-        ]
-    )
+def _desired(result: SweepResult) -> np.ndarray | None:
+    """Each run's desired speed [m/s], NaN for a run whose controller regulates none; None
+    when no run's does (:meth:`hopperpin.control.registry.ControllerKind.desired_speed`)."""
+    speeds = [
+        get_controller_kind(cfg.controller_kind).desired_speed(cfg.controller)
+        for cfg in (result.spec.configs[i] for i in result.column("run"))
+    ]
+    if all(s is None for s in speeds):
+        return None
+    return np.array([np.nan if s is None else s for s in speeds])
 
 
 def _mark_outcomes(ax: Axes, x: np.ndarray, y: np.ndarray, codes: np.ndarray) -> None:
@@ -110,9 +114,10 @@ def _lines(result: SweepResult) -> Figure:
     multipliers = "spectral_radius" in {c.name for c in result.columns}
     fig, axes = _figure(4 if multipliers else 3, (7.0, 8.5 if multipliers else 7.0))
     speed = result.column("mean_speed")[order]
-    desired = _desired(result)[order]
+    desired = _desired(result)
     ax = axes[0]
-    ax.plot(x, desired, "-", color="0.5", lw=1.0, label="desired speed")
+    if desired is not None:
+        ax.plot(x, desired[order], "-", color="0.5", lw=1.0, label="desired speed")
     ax.plot(x, speed, "-", color="0.8", lw=0.8)
     _mark_outcomes(ax, x, speed, codes)
     ax.set_ylabel("mean speed, last hops [m/s]")

@@ -25,44 +25,77 @@ from __future__ import annotations
 
 import bisect
 import math
+from collections.abc import Callable
 from typing import NamedTuple
 
 import numpy as np
 
-from hopperpin.params import GroundProfile
+from hopperpin.exceptions import ParameterError
+from hopperpin.params import PROFILE_KINDS, GroundProfile
 
 #: Segments within this x distance of a point are searched for its feature [m].
 SEARCH_MARGIN = 0.05
 
 
-def polyline(profile: GroundProfile) -> tuple[tuple[float, ...], tuple[float, ...]]:
-    """The profile's vertices (x, z) [m], in non-decreasing x."""
-    kind = profile.kind
-    if kind == "flat":
-        return (-1.0, 1.0), (0.0, 0.0)
-    if kind == "slope":
-        s = profile.start
-        return (s - 1.0, s, s + 1.0), (0.0, 0.0, math.tan(profile.angle))
-    if kind == "steps":
-        if not profile.steps:
-            return (-1.0, 1.0), (0.0, 0.0)
-        xs, zs = [profile.steps[0][0] - 1.0], [0.0]
-        height = 0.0
-        for x, h in profile.steps:
-            xs += [x, x]
-            zs += [height, h]
-            height = h
-        xs.append(profile.steps[-1][0] + 1.0)
-        zs.append(height)
-        return tuple(xs), tuple(zs)
-    # rough: knots every wavelength from start over length, 0 at both ends.
+def _flat(profile: GroundProfile) -> tuple[list[float], list[float]]:
+    return [-1.0, 1.0], [0.0, 0.0]
+
+
+def _slope(profile: GroundProfile) -> tuple[list[float], list[float]]:
+    s = profile.start
+    return [s - 1.0, s, s + 1.0], [0.0, 0.0, math.tan(profile.angle)]
+
+
+def _steps(profile: GroundProfile) -> tuple[list[float], list[float]]:
+    if not profile.steps:
+        return _flat(profile)
+    xs, zs = [profile.steps[0][0] - 1.0], [0.0]
+    height = 0.0
+    for x, h in profile.steps:
+        xs += [x, x]
+        zs += [height, h]
+        height = h
+    xs.append(profile.steps[-1][0] + 1.0)
+    zs.append(height)
+    return xs, zs
+
+
+def _rough(profile: GroundProfile) -> tuple[list[float], list[float]]:
+    # Knots every wavelength from start over length, 0 at both ends.
     n = max(1, round(profile.length / profile.wavelength))
     rng = np.random.default_rng(profile.seed)
     heights = rng.uniform(-profile.amplitude, profile.amplitude, n + 1)
     heights[0] = heights[-1] = 0.0
     xs = [profile.start - 1.0] + [profile.start + k * profile.wavelength for k in range(n + 1)]
     xs.append(xs[-1] + 1.0)
-    zs = [0.0, *heights.tolist(), 0.0]
+    return xs, [0.0, *heights.tolist(), 0.0]
+
+
+#: Each profile kind of :data:`hopperpin.params.PROFILE_KINDS` -> its polyline's builder.
+#: A new kind is its builder here and its name (with its fields) in ``GroundProfile``.
+PROFILE_BUILDERS: dict[str, Callable[[GroundProfile], tuple[list[float], list[float]]]] = {
+    "flat": _flat,
+    "slope": _slope,
+    "steps": _steps,
+    "rough": _rough,
+}
+
+
+def polyline(profile: GroundProfile) -> tuple[tuple[float, ...], tuple[float, ...]]:
+    """The profile's vertices (x, z) [m], in non-decreasing x.
+
+    Raises:
+        ParameterError: A profile kind that has no builder in :data:`PROFILE_BUILDERS`.
+    """
+    builder = PROFILE_BUILDERS.get(profile.kind)
+    if builder is None:
+        raise ParameterError(
+            f"GroundProfile.kind = {profile.kind!r}: no polyline is built for this kind "
+            f"(built: {', '.join(PROFILE_BUILDERS)})",
+            field="ground.profile.kind",
+            value=profile.kind,
+        )
+    xs, zs = builder(profile)
     return tuple(xs), tuple(zs)
 
 
@@ -175,3 +208,10 @@ class Terrain:
             h = self.height(x)
             return Contact(z - h, 0.0, 1.0, x, h)
         return best
+
+
+if set(PROFILE_BUILDERS) != set(PROFILE_KINDS):  # pragma: no cover - a broken build
+    raise ImportError(
+        "hopperpin.world.terrain builds the profile kinds "
+        f"{sorted(PROFILE_BUILDERS)} but GroundProfile declares {sorted(PROFILE_KINDS)}"
+    )
