@@ -155,6 +155,12 @@ class HoppingController:
             self._foothold_z = s.sole_z[lower] - s.sole_heights[lower]
         self._start_flight(t, q, v)
 
+    def set_params(self, params: ControllerParams, plan: FlightPlan | None = None) -> None:
+        """New parameters (and flight plan) from now on, the memory kept: what a
+        hop-by-hop policy adjusts (the compiled engine's ``set_params``)."""
+        self.params = params
+        self.plan = self.plan if plan is None else plan
+
     def memory(self) -> dict[str, float]:
         """What the controller remembers between calls (:data:`MEMORY_FIELDS`)."""
         return {

@@ -17,11 +17,11 @@ from typing import Any
 import numpy as np
 
 from hopperpin.control.base import Controller
-from hopperpin.engine.compiled import CompiledBatch, default_num_threads
+from hopperpin.engine.compiled import default_num_threads
 from hopperpin.engine.recording import allocate_log, make_result
-from hopperpin.engine.reference import ReferenceHopper
+from hopperpin.engine.reference_batch import check_engine, open_engine
 from hopperpin.engine.results import SimResult
-from hopperpin.engine.sim import check_engine, check_pushes, check_state
+from hopperpin.engine.sim import check_pushes, check_state
 from hopperpin.exceptions import ParameterError
 from hopperpin.params import GroundParams, Push, SimParams
 from hopperpin.robot.model import HopperModel
@@ -128,11 +128,10 @@ class BatchSimulator:
                 value=num_threads,
             )
         self.num_threads = num_threads
-        self._compiled: CompiledBatch | None = None
-        if engine == "compiled":
-            self._compiled = CompiledBatch(hopper, self.params)
-            for c, g, p in zip(self.controllers, self.ground_params, self.pushes, strict=True):
-                self._compiled.add(c, g, p)
+        # Either engine, one shape: N hoppers added in order.
+        self._batch = open_engine(self.engine, hopper, self.params)
+        for c, g, p in zip(self.controllers, self.ground_params, self.pushes, strict=True):
+            self._batch.add(c, g, p)
 
     def _states(self, name: str, x: np.ndarray | None) -> np.ndarray:
         if x is None:
@@ -169,31 +168,13 @@ class BatchSimulator:
         sim, n = self.params, self.n
         log = allocate_log(sim, n)
         wall0 = time.perf_counter()
-        if self._compiled is not None:
-            for i in range(n):
-                self._compiled.reset(i, q0[i], v0[i])
-            compiled = self._compiled
-            outcomes = [
-                (*o, compiled.hops(i), compiled.events_located(i))
-                for i, o in enumerate(
-                    compiled.run(log, num_threads=self.num_threads, progress=progress)
-                )
-            ]
-        else:
-            outcomes = []
-            for i in range(n):
-                ref = ReferenceHopper(
-                    self.hopper, self.controllers[i], self.ground_params[i], sim, self.pushes[i]
-                )
-                ref.reset(q0[i], v0[i])
-                view = {name: arr[i : i + 1] for name, arr in log.items()}
-                recorded = ref.run(view)
-                assert ref.stop is not None
-                outcomes.append(
-                    (ref.stop, recorded, ref.events, ref.hops.record(), ref.events_located)
-                )
-                if progress is not None:
-                    progress((i + 1) / n)
+        batch = self._batch
+        for i in range(n):
+            batch.reset(i, q0[i], v0[i])
+        outcomes = [
+            (*o, batch.hops(i), batch.events_located(i))
+            for i, o in enumerate(batch.run(log, num_threads=self.num_threads, progress=progress))
+        ]
         wall = time.perf_counter() - wall0
         results = []
         for i, (stop, recorded, events, hops, located) in enumerate(outcomes):

@@ -98,6 +98,8 @@ class ReferenceHopper:
         self.state = StepState()
         self.t0 = self.t = 0.0
         self.step_index = 0
+        self.recorded = 0  # samples logged since the start (reset or set_state)
+        self._last_recorded = -1
         self.control: tuple[np.ndarray, int, np.ndarray, float, np.ndarray | None] = (
             np.zeros(3),
             0,
@@ -322,6 +324,8 @@ class ReferenceHopper:
         """A run's bookkeeping afresh from time t0 (:meth:`reset` and :meth:`set_state`)."""
         self.t0 = self.t = t0
         self.step_index = 0
+        self.recorded = 0
+        self._last_recorded = -1
         self.stop = None
         self.events = []
         self.events_located = 0
@@ -360,15 +364,17 @@ class ReferenceHopper:
         until it stops, logging into row 0 of ``log`` (the arrays of
         :func:`hopperpin.engine.recording.allocate_log`; None: no samples). Returns the samples
         recorded. If the steps run out, the stop is ``completed`` with ``finish``; without,
-        the hopper goes on running (``stop`` stays None)."""
+        the hopper goes on running (``stop`` stays None). The samples of successive runs
+        follow one another in ``log`` (``recorded`` counts them since the start), as in the
+        compiled engine."""
         n_steps = self.sim.n_steps if steps is None else steps
         log_every = self.sim.log_every
-        recorded = 0
-        last = -1
+        capacity = 0 if log is None else log["t"].shape[1]
 
         def record() -> None:
-            nonlocal recorded, last
-            if log is None or last == self.step_index:
+            if log is None or self._last_recorded == self.step_index:
+                return
+            if self.recorded >= capacity:
                 return
             s = self.state
             _, phase, spring_force, spring_stiffness, _ = self.control
@@ -393,9 +399,9 @@ class ReferenceHopper:
                 "push_work": s.work_push,
             }
             for name in LOOP_CHANNELS:
-                log[name][0, recorded] = row[name]
-            recorded += 1
-            last = self.step_index
+                log[name][0, self.recorded] = row[name]
+            self.recorded += 1
+            self._last_recorded = self.step_index
 
         record()
         prev = list(self.state.modes)
@@ -424,7 +430,7 @@ class ReferenceHopper:
         record()
         if progress is not None:
             progress(1.0)
-        return recorded
+        return self.recorded
 
     def snapshot(self) -> dict[str, Any]:
         """The state, as the compiled engine's ``snapshot`` gives it."""

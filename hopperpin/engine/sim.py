@@ -22,25 +22,12 @@ from typing import Any
 import numpy as np
 
 from hopperpin.control.base import Controller
-from hopperpin.engine.compiled import CompiledBatch
 from hopperpin.engine.recording import HopperState, allocate_log, make_result
-from hopperpin.engine.reference import ReferenceHopper
+from hopperpin.engine.reference_batch import check_engine, open_engine
 from hopperpin.engine.results import SimResult
 from hopperpin.exceptions import ParameterError
 from hopperpin.params import GroundParams, Push, SimParams
 from hopperpin.robot.model import HopperModel
-
-#: The engines a simulator can run on.
-ENGINES = ("compiled", "reference")
-
-
-def check_engine(engine: str) -> str:
-    """``engine`` if it names one of :data:`ENGINES`, else a ParameterError naming it."""
-    if engine not in ENGINES:
-        raise ParameterError(
-            f"engine must be one of {list(ENGINES)}, got {engine!r}", field="engine", value=engine
-        )
-    return engine
 
 
 def check_pushes(name: str, pushes: Sequence[Push]) -> tuple[Push, ...]:
@@ -107,43 +94,26 @@ class Simulator:
         self.params = sim or SimParams()
         self.engine = check_engine(engine)
         self.pushes = check_pushes("pushes", pushes)
-        self._reference: ReferenceHopper | None = None
-        self._compiled: CompiledBatch | None = None
-        if engine == "reference":
-            self._reference = ReferenceHopper(
-                hopper, controller, self.ground_params, self.params, self.pushes
-            )
-        else:
-            self._compiled = CompiledBatch(hopper, self.params)
-            self._compiled.add(controller, self.ground_params, self.pushes)
+        # One hopper on either engine, which have one shape (N hoppers).
+        self._batch = open_engine(engine, hopper, self.params)
+        self._batch.add(controller, self.ground_params, self.pushes)
         self._state: dict[str, Any] | None = None
 
     # ------------------------------------------------------------------ stepping
     def reset(self, q0: np.ndarray, v0: np.ndarray | None = None, t0: float = 0.0) -> None:
         """Start from state (q0, v0) at time t0 with the ground at rest."""
         q, v = check_state("q0", q0), check_state("v0", v0)
-        if self._reference is not None:
-            self._reference.reset(q, v, t0)
-        else:
-            assert self._compiled is not None
-            self._compiled.reset(0, q, v, t0)
+        self._batch.reset(0, q, v, t0)
         self._state = None
 
     def step(self) -> bool:
         """Advance one physics step; False (nothing changed) if it would be non-finite."""
         self._state = None
-        if self._reference is not None:
-            return self._reference.step()
-        assert self._compiled is not None
-        return self._compiled.step(0)
+        return self._batch.step(0)
 
     def _snapshot(self) -> dict[str, Any]:
         if self._state is None:
-            if self._reference is not None:
-                self._state = self._reference.snapshot()
-            else:
-                assert self._compiled is not None
-                self._state = self._compiled.snapshot(0)
+            self._state = self._batch.snapshot(0)
         return self._state
 
     t = property(lambda self: self._snapshot()["t"], doc="Simulated time [s].")
@@ -185,11 +155,7 @@ class Simulator:
         """The state now, with the controller's memory: what :meth:`set_state` continues
         from (in this simulator or another one of the same controller kind)."""
         snap = self._snapshot()
-        if self._reference is not None:
-            memory = self._reference.controller_memory()
-        else:
-            assert self._compiled is not None
-            memory = self._compiled.memory(0)
+        memory = self._batch.memory(0)
         return HopperState(
             t=float(snap["t"]),
             q=tuple(map(float, snap["q"])),
@@ -208,11 +174,7 @@ class Simulator:
             ParameterError: The memory does not fit the controller (missing fields, or a
                 controller that keeps no memory given some).
         """
-        if self._reference is not None:
-            self._reference.set_state(state)
-        else:
-            assert self._compiled is not None
-            self._compiled.set_state(0, state)
+        self._batch.set_state(0, state)
         self._state = None
 
     # ------------------------------------------------------------------ running
@@ -240,17 +202,9 @@ class Simulator:
         log = allocate_log(sim)
         wall0 = time.perf_counter()
         self.reset(q0, v0)
-        if self._reference is not None:
-            ref = self._reference
-            recorded = ref.run(log, progress)
-            assert ref.stop is not None
-            stop, events = ref.stop, ref.events
-            hops, located = ref.hops.record(), ref.events_located
-        else:
-            compiled = self._compiled
-            assert compiled is not None
-            ((stop, recorded, events),) = compiled.run(log, num_threads=1, progress=progress)
-            hops, located = compiled.hops(0), compiled.events_located(0)
+        batch = self._batch
+        ((stop, recorded, events),) = batch.run(log, num_threads=1, progress=progress)
+        hops, located = batch.hops(0), batch.events_located(0)
         wall = time.perf_counter() - wall0
         self._state = None
         return make_result(
