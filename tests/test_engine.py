@@ -190,3 +190,54 @@ def test_engine_model_is_pinocchios(hopper: HopperModel) -> None:
     assert d["total_mass"] == hopper.total_mass
     assert len(d["joint_types"]) == hopper.model.njoints - 1 == 6
     assert __import__("pinocchio").__version__ == load_engine().PINOCCHIO_VERSION
+
+
+def test_the_two_batches_have_one_shape_and_agree(hopper: HopperModel) -> None:
+    """The reference batch and the compiled batch, driven by the same calls (stop at the
+    second apex, continue from the first apex in another hopper, advance, read the states),
+    agree bit for bit: the users of either (simulators, return map, environments) can run
+    on both."""
+    from hopperpin.engine.reference_batch import open_engine
+
+    cfg = get_scenario("paper").with_overrides({"sim.duration": 2.0})
+    speeds = (0.5, 1.0)
+    outcome = {}
+    for engine in ("compiled", "reference"):
+        batch = open_engine(engine, hopper, cfg.sim)
+        for s in speeds:
+            c = cfg.with_overrides({"controller.desired_speed": s})
+            batch.add(c.build_controller(hopper), c.ground)
+        for i in range(len(speeds)):
+            batch.reset(i, np.array(cfg.initial.q), np.array(cfg.initial.v))
+        batch.set_stop_at_apexes(2)
+        stops = [o[0] for o in batch.run(None)]
+        apexes = [batch.apexes(i) for i in range(len(speeds))]
+        batch.set_stop_at_apexes(0)
+        batch.set_state(1, apexes[0][0])  # hopper 1 continues from hopper 0's first apex
+        batch.resume(0)
+        advanced = batch.advance(500)
+        states = batch.read_states()
+        outcome[engine] = (stops, apexes, advanced, states, batch.memory(1), batch.hops(0))
+    (s1, a1, d1, r1, m1, h1), (s2, a2, d2, r2, m2, h2) = outcome["compiled"], outcome["reference"]
+    assert [s.status for s in s1] == [s.status for s in s2] == ["completed", "completed"]
+    assert [(s.cause, s.step, s.t) for s in s1] == [(s.cause, s.step, s.t) for s in s2]
+    assert len(a1[0]) == 2 and [len(a) for a in a1] == [len(a) for a in a2]
+    for x, y in zip([s for a in a1 for s in a], [s for a in a2 for s in a], strict=True):
+        _assert_same_state(x, y)
+    assert [d.status for d in d1] == [d.status for d in d2] == ["running", "running"]
+    for key in ("q", "v", "forces", "t", "running"):
+        np.testing.assert_array_equal(r1[key], r2[key], err_msg=key)
+    _assert_same_memory(m1, m2)
+    np.testing.assert_array_equal(h1, h2)
+
+
+def _assert_same_memory(a: dict[str, float], b: dict[str, float]) -> None:
+    """The same fields with the same values bit for bit (NaN where the other has NaN)."""
+    assert list(a) == list(b)
+    np.testing.assert_array_equal(list(a.values()), list(b.values()))
+
+
+def _assert_same_state(a, b) -> None:
+    for name in ("t", "q", "v", "a", "ground"):
+        np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
+    _assert_same_memory(a.controller, b.controller)
