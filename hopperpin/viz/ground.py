@@ -33,6 +33,12 @@ SURFACE_DROP = 1.0e-4
 TICK_SPACING = 0.5
 #: At most this many ticks are drawn.
 MAX_TICKS = 400
+#: Colour of the ground's walkable top, as 0xRRGGBB (also the MJCF export's ground).
+GROUND_COLOR = 0xBDBDBD
+#: Colour of a ground profile's vertical faces, sides and bottom, as 0xRRGGBB.
+GROUND_SIDE_COLOR = 0x8C8C8C
+#: Colour of the ticks, as 0xRRGGBB.
+TICK_COLOR = 0x606060
 
 
 class GroundMesh(NamedTuple):

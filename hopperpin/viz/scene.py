@@ -47,7 +47,15 @@ from ..plots import PUSH_COLOR, TRAJECTORY_COLORS, TRAJECTORY_LABELS
 from ..results import SimResult
 from ..terrain import Terrain
 from .framing import CAMERA_DISTANCE, CAMERA_ELEVATION, CAMERA_FOV, Framing
-from .ground import GROUND_THICKNESS, GROUND_WIDTH, solid_mesh, tick_placements
+from .ground import (
+    GROUND_COLOR,
+    GROUND_SIDE_COLOR,
+    GROUND_THICKNESS,
+    GROUND_WIDTH,
+    TICK_COLOR,
+    solid_mesh,
+    tick_placements,
+)
 
 #: Name of the scene's root node in meshcat; everything hopperpin draws is below it.
 SCENE_ROOT = "hopperpin"
@@ -80,10 +88,9 @@ TRAIL_POINTS = 3000
 #: points are drawn (three.js's ``BufferGeometry.drawRange.count``).
 TRAIL_COUNT_PROPERTY = "geometry[drawRange].count"
 
-_GROUND_COLOR = 0xBDBDBD
-_TICK_COLOR = 0x606060
-#: Colour of a ground profile's vertical faces, sides and bottom (its top is _GROUND_COLOR).
-_GROUND_SIDE_COLOR = 0x8C8C8C
+_GROUND_COLOR = GROUND_COLOR
+_TICK_COLOR = TICK_COLOR
+_GROUND_SIDE_COLOR = GROUND_SIDE_COLOR
 _HIDDEN_SCALE = (1e-4, 1e-4, 1e-4)
 #: Depth (world y) at which the markers and arrows are drawn: in front of the foot.
 _MARKER_Y = -0.06
