@@ -1,7 +1,8 @@
 """The hopper in MuJoCo, built from the Pinocchio model: a peer for timing and cross-checks.
 
-The model is :func:`hopperpin.mjcf.to_mjcf`'s (the supported MJCF export; its
-module docstring derives the mapping of the paper's ground onto MuJoCo's soft
+The model is :func:`hopperpin.mjcf.to_mjcf`'s (the supported MJCF export, without
+the links' shapes: the robot touches the ground at its heel and toe only, as in
+hopperpin; its module docstring derives the mapping of the paper's ground onto MuJoCo's soft
 contact and says what agreement to expect). :class:`MujocoPeer` steps it from
 Python with a hopperpin-style controller; :class:`JointPD` is a controller
 both simulators can run. For MuJoCo's whole loop in C, :func:`servo_model` turns
@@ -55,7 +56,8 @@ class MujocoPeer:
         self.ground = ground or GroundParams()
         self.contact = contact or MujocoContact()
         self.dt = float(dt)
-        self.xml = to_mjcf(hopper, self.ground, dt=dt, contact=self.contact)
+        # Heel and toe only: the contact hopperpin computes, so both do the same work.
+        self.xml = to_mjcf(hopper, self.ground, dt=dt, contact=self.contact, link_shapes=False)
         self.model = self.mujoco.MjModel.from_xml_string(self.xml)
         self.data = self.mujoco.MjData(self.model)
         self.site_ids = {

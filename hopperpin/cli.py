@@ -361,12 +361,21 @@ def build_parser() -> argparse.ArgumentParser:
         help="write the robot in another format (--mjcf: a MuJoCo model)",
         description=_para(
             "Write the robot as a MuJoCo model (MJCF), every mechanical value read from the "
-            "URDF through Pinocchio, on a ground plane whose contact is mapped from the "
-            "scenario's or the file's ground constants (K_n, D_n, mu), with its time step. "
-            "Load it with mujoco.MjModel.from_xml_path(FILE); its mass matrix equals "
-            "Pinocchio's."
+            "URDF through Pinocchio, with the URDF's visual shapes and collision shapes for "
+            "every link (the foot's: its heel and toe), on the scenario's or the file's "
+            "ground: its profile (a plane when flat, else boxes, and a height field for "
+            "rough ground) and its contact mapped from the ground constants (K_n, D_n, mu), "
+            "with the time step. The keyframe 'initial' is the run's initial state, "
+            "'standing' its posture with the sole on the ground. The controller is not "
+            "exported: data.ctrl holds the ankle, knee and hip torques. Load it with "
+            "mujoco.MjModel.from_xml_path(FILE); its mass matrix equals Pinocchio's. Pushes "
+            "have no MJCF form: a run with pushes is refused unless --without-pushes leaves "
+            "them out."
         ),
-        epilog="example:\n  hopperpin export --mjcf hopper.xml --set ground.normal_stiffness=2e4",
+        epilog=(
+            "examples:\n  hopperpin export --mjcf hopper.xml --set ground.normal_stiffness=2e4\n"
+            "  hopperpin export --mjcf slope.xml --scenario slope"
+        ),
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     export.add_argument(
@@ -377,10 +386,21 @@ def build_parser() -> argparse.ArgumentParser:
         "--scenario",
         metavar="NAME",
         choices=list(SCENARIOS),
-        help=f"the ground and step of a shipped scenario: {', '.join(SCENARIOS)} (default: paper)",
+        help=(
+            "the ground, time step and initial state of a shipped scenario: "
+            f"{', '.join(SCENARIOS)} (default: paper)"
+        ),
     )
     export_source.add_argument(
-        "--config", metavar="FILE", type=Path, help="the ground and step of a configuration file"
+        "--config",
+        metavar="FILE",
+        type=Path,
+        help="the ground, time step and initial state of a configuration file",
+    )
+    export.add_argument(
+        "--without-pushes",
+        action="store_true",
+        help="export a run with pushes without them (with a warning); refused otherwise",
     )
     export.add_argument(
         "--urdf", metavar="PATH", type=Path, help="robot description (default: the shipped one)"
@@ -955,7 +975,18 @@ def cmd_export(args: argparse.Namespace) -> int:
     from .mjcf import write_mjcf
 
     cfg = run_config_from_args(args)
-    path = write_mjcf(cfg.load_model(), args.mjcf, cfg.ground, dt=cfg.sim.dt)
+    if cfg.pushes:
+        # MJCF has no force that acts over a span of time: say so, never drop them unseen.
+        source = f"--config {args.config}" if args.config else f"--scenario {args.scenario}"
+        n = len(cfg.pushes)
+        pushes = f"its {n} pushes are" if n > 1 else "its push is"
+        if not args.without_pushes:
+            raise InputError(
+                f"{source}: {pushes} not exportable: MJCF has no timed external force "
+                "(--without-pushes exports the run without them)"
+            )
+        _warn(f"{source}: {pushes} left out of {args.mjcf}: MJCF has no timed external force")
+    path = write_mjcf(cfg.load_model(), args.mjcf, cfg.ground, dt=cfg.sim.dt, initial=cfg.initial)
     print(f"wrote {path} (MuJoCo MJCF; load it with mujoco.MjModel.from_xml_path)")
     return EXIT_OK
 

@@ -60,7 +60,8 @@ LAYER_OF = {module: rank for rank, (_, modules) in enumerate(LAYERS) for module 
 
 #: module -> the hopperpin modules it may import. Finer than the layers: an edge
 #: within a layer is allowed only here (the 3-D view follows the figures' colours,
-#: so viz reads them from plots, never the other way round).
+#: so viz reads them from plots, never the other way round; the MJCF export's ground
+#: follows the 3-D view's, so mjcf reads viz's ground constants).
 ALLOWED: dict[str, set[str]] = {
     "exceptions": set(),
     "files": set(),
@@ -87,7 +88,7 @@ ALLOWED: dict[str, set[str]] = {
     | {"results", "sim"},
     "scenarios": {"control", "exceptions", "model", "params", "results", "sim"},
     "config": {"exceptions", "model", "params", "scenarios"},
-    "mjcf": {"exceptions", "model", "params", "results"},
+    "mjcf": {"exceptions", "model", "params", "results", "scenarios", "terrain", "viz"},
     "zmp": set(),
     "metrics": {"control", "hops", "results", "zmp"},
     "stability": {"exceptions"},
