@@ -36,8 +36,8 @@ LAYERS: list[tuple[str, str]] = [
     ("analysis", "per-hop metrics, return maps, fixed points and multipliers"),
     ("sweeps", "many runs into one table, robustness maps"),
     ("figures", "matplotlib figures"),
-    ("io", "files for other tools and a run's output folder"),
     ("viz", "the meshcat scene, the HTML replay, the live viewer"),
+    ("io", "files for other tools (the MJCF export, drawn as the 3-D view) and a run's outputs"),
     ("envs", "Gymnasium environments"),
     ("cli", "the command line"),
 ]

@@ -46,7 +46,15 @@ from hopperpin.exceptions import MissingOptionalDependency
 from hopperpin.figures.paper import PUSH_COLOR, TRAJECTORY_COLORS, TRAJECTORY_LABELS
 from hopperpin.robot.model import HopperModel
 from hopperpin.viz.framing import CAMERA_DISTANCE, CAMERA_ELEVATION, CAMERA_FOV, Framing
-from hopperpin.viz.ground import GROUND_THICKNESS, GROUND_WIDTH, solid_mesh, tick_placements
+from hopperpin.viz.ground import (
+    GROUND_COLOR,
+    GROUND_SIDE_COLOR,
+    GROUND_THICKNESS,
+    GROUND_WIDTH,
+    TICK_COLOR,
+    solid_mesh,
+    tick_placements,
+)
 from hopperpin.world.terrain import Terrain
 
 #: Name of the scene's root node in meshcat; everything hopperpin draws is below it.
@@ -80,10 +88,9 @@ TRAIL_POINTS = 3000
 #: points are drawn (three.js's ``BufferGeometry.drawRange.count``).
 TRAIL_COUNT_PROPERTY = "geometry[drawRange].count"
 
-_GROUND_COLOR = 0xBDBDBD
-_TICK_COLOR = 0x606060
-#: Colour of a ground profile's vertical faces, sides and bottom (its top is _GROUND_COLOR).
-_GROUND_SIDE_COLOR = 0x8C8C8C
+_GROUND_COLOR = GROUND_COLOR
+_TICK_COLOR = TICK_COLOR
+_GROUND_SIDE_COLOR = GROUND_SIDE_COLOR
 _HIDDEN_SCALE = (1e-4, 1e-4, 1e-4)
 #: Depth (world y) at which the markers and arrows are drawn: in front of the foot.
 _MARKER_Y = -0.06
