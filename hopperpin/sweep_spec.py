@@ -418,6 +418,14 @@ def _fields(source: str, table_name: str, table: Any) -> dict[str, Any]:
     for key, value in table.items():
         walk(str(key), value)
     for field in out:
+        if field in _TOP_KEYS and field not in names:
+            raise _error(
+                source,
+                f"[{table_name}] {field}",
+                out[field],
+                f"{field} is a top-level key of the spec, not of [{table_name}]: write it "
+                "above the first table",
+            )
         if field not in names:
             try:
                 if "[" in field:  # an element: its index is checked on the base

@@ -192,6 +192,14 @@ BAD_SPECS = [
         "seed = -1\n[random]\nsamples = 3\ncontroller.desired_speed = { low = 0, high = 1 }\n",
         ["seed = -1", "integer >= 0"],
     ),
+    (  # TOML puts a key written after [random] into it: seed is a top-level key
+        "[random]\nseed = 1\nsamples = 3\ncontroller.desired_speed = { low = 0, high = 1 }\n",
+        ["[random] seed = 1", "seed is a top-level key of the spec, not of [random]"],
+    ),
+    (
+        "[grid]\nlast_hops = 3\ncontroller.desired_speed = [0, 1]\n",
+        ["[grid] last_hops = 3", "last_hops is a top-level key of the spec, not of [grid]"],
+    ),
     ("[grid]\nsim.duration = [1.0]\n[list]\nsim.dt = [1e-4]\n", ["one table of", "not 2"]),
     ("[set]\nsim.duration = 1.0\n", ["nothing to sweep"]),
     (
@@ -705,6 +713,20 @@ def test_shipped_sweep_spec_is_valid() -> None:
     for path in sorted((root / "configs" / "sweeps").glob("*.toml")):
         spec = load_sweep_spec(path)
         assert len(spec) > 1 and spec.name == path.stem
+
+
+def test_the_specs_in_the_docs_are_valid(tmp_path: Path) -> None:
+    """docs/sweeps.md's TOML examples load as they stand (the random one's seed at the top)."""
+    import re
+
+    root = Path(__file__).resolve().parent.parent
+    blocks = re.findall(r"```toml\n(.*?)```", (root / "docs" / "sweeps.md").read_text(), re.S)
+    assert len(blocks) >= 2
+    modes = []
+    for k, text in enumerate(blocks):
+        spec = load_sweep_spec(write(tmp_path, text, f"doc{k}.toml"))
+        modes.append(spec.mode)
+    assert "random" in modes
 
 
 # --------------------------------------------------------------------------- figures
