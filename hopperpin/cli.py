@@ -719,7 +719,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     figures = not args.no_figures
     animation = not args.no_animation
     _check_optional(figures, animation)
-    from .outputs import OutputFolder, check_writable, safe_name
+    from .outputs import OutputFolder, check_writable, safe_name, sigint_deferred
 
     out_dir = args.out if args.out is not None else Path("out") / safe_name(cfg.name)
     try:
@@ -749,7 +749,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     stage = folder.staging
     table = ""
     try:
-        result.save(stage / "results.npz")
+        # The results first, and finished even on a Ctrl-C (a second one stops at once).
+        with sigint_deferred(second_stops=True, notice=_finishing_results):
+            result.save(stage / "results.npz")
         if args.csv:
             result.to_csv(stage / "results.csv")
         summary, table = _summary(result, cfg, wall0, out_dir)
@@ -778,6 +780,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if code != EXIT_OK:
         print(f"{_PROG}: {outcome}; the results so far are saved in {out_dir}", file=sys.stderr)
     return code
+
+
+def _finishing_results() -> None:
+    print(f"{_PROG}: finishing results.npz (Ctrl-C again to stop at once)", file=sys.stderr)
 
 
 def status_line(result: Any) -> str:

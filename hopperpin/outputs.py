@@ -22,7 +22,7 @@ import shutil
 import signal
 import tempfile
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
 
@@ -110,7 +110,7 @@ class OutputFolder:
         Returns:
             The published files, in ``target``.
         """
-        with _sigint_deferred():
+        with sigint_deferred():
             new = self.complete_files()
             names = {p.name for p in new}
             for old in previous_outputs(self.target):
@@ -149,13 +149,29 @@ def _alive(pid: int) -> bool:
 
 
 @contextlib.contextmanager
-def _sigint_deferred() -> Iterator[None]:
-    """Hold a Ctrl-C (SIGINT) until the block ends, then raise KeyboardInterrupt."""
+def sigint_deferred(
+    second_stops: bool = False, notice: Callable[[], None] | None = None
+) -> Iterator[None]:
+    """Hold a Ctrl-C (SIGINT) until the block ends, then raise KeyboardInterrupt.
+
+    With ``second_stops``, a second Ctrl-C while the block runs raises at once: for
+    work worth finishing (a file being written) that the user may still cut short;
+    ``notice`` is called at the first (to say so). Outside the main thread (where no
+    signal arrives) the block just runs.
+    """
     if threading.current_thread() is not threading.main_thread():
         yield
         return
     received: list[Any] = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
+
+    def hold(signum: int, frame: Any) -> None:
+        received.append(signum)
+        if second_stops and len(received) > 1:
+            raise KeyboardInterrupt
+        if notice is not None:
+            notice()
+
+    previous = signal.signal(signal.SIGINT, hold)
     try:
         yield
     finally:

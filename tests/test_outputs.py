@@ -6,12 +6,13 @@ import os
 import signal
 import subprocess
 import sys
+import time
 from pathlib import Path
 
 import pytest
 
 from hopperpin import cli
-from hopperpin.outputs import OutputFolder, _sigint_deferred, previous_outputs, safe_name
+from hopperpin.outputs import OutputFolder, previous_outputs, safe_name, sigint_deferred
 from hopperpin.results import SimResult
 
 
@@ -174,8 +175,85 @@ def test_previous_outputs_are_the_known_names_only(tmp_path: Path) -> None:
 
 def test_ctrl_c_during_publishing_waits_for_its_end() -> None:
     done = []
-    with pytest.raises(KeyboardInterrupt), _sigint_deferred():
+    with pytest.raises(KeyboardInterrupt), sigint_deferred():
         os.kill(os.getpid(), signal.SIGINT)
         done.append("renames finished")
     assert done == ["renames finished"]
     assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+# --------------------------------------------------------------------------- Ctrl-C on results
+def _savez_then(monkeypatch: pytest.MonkeyPatch, ctrl_c: int) -> None:
+    """``np.savez_compressed`` (what writes results.npz) receives ``ctrl_c`` real Ctrl-Cs
+    (SIGINT to this process) as it starts writing."""
+    import numpy as np
+
+    savez = np.savez_compressed
+
+    def interrupted_savez(*args: object, **kwargs: object) -> None:
+        for _ in range(ctrl_c):
+            os.kill(os.getpid(), signal.SIGINT)
+        savez(*args, **kwargs)
+
+    monkeypatch.setattr(np, "savez_compressed", interrupted_savez)
+
+
+def test_ctrl_c_while_results_are_written_finishes_them_and_stops(
+    full_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    out = copy_of(full_run, tmp_path / "o")
+    _savez_then(monkeypatch, ctrl_c=1)
+    assert run(out, "--duration", "0.03") == cli.EXIT_INTERRUPTED
+    err = capsys.readouterr().err
+    assert "finishing results.npz (Ctrl-C again to stop at once)" in err
+    assert f"complete files in {out}: results.npz" in err
+    result = SimResult.load(out / "results.npz")  # complete: the new run's
+    assert result.status == "completed" and result.t[-1] == pytest.approx(0.03)
+    # Nothing after it was written, and nothing of the previous run stays.
+    assert names(out) == ["notes.txt", "results.npz"]
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_a_second_ctrl_c_while_results_are_written_stops_at_once(
+    full_run: Path, tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys
+) -> None:
+    out = copy_of(full_run, tmp_path / "o")
+    _savez_then(monkeypatch, ctrl_c=2)
+    assert run(out, "--duration", "0.03") == cli.EXIT_INTERRUPTED
+    assert "complete files in" in capsys.readouterr().err
+    assert names(out) == ["notes.txt"]  # no partial file, no temporary file, no old output
+    assert signal.getsignal(signal.SIGINT) is signal.default_int_handler
+
+
+def test_ctrl_c_to_the_process_group_while_results_are_written_keeps_them(
+    tmp_path: Path,
+) -> None:
+    """``hopperpin simulate`` in a session of its own, as a terminal runs it; the Ctrl-C (SIGINT
+    to its process group) comes while results.npz is being written (its temporary file is
+    there; 40,000 samples take a second or more to compress)."""
+    out = tmp_path / "o"
+    proc = subprocess.Popen(
+        [
+            *(sys.executable, "-m", "hopperpin", "simulate", "--scenario", "drop"),
+            *("--duration", "4", "--log-every", "1", "--out", str(out), "--quiet"),
+        ],
+        stderr=subprocess.PIPE,
+        start_new_session=True,
+        preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL),
+    )
+    try:
+        deadline = time.monotonic() + 120
+        while not list(out.glob(".hopperpin-partial-*/.results.npz.*.tmp")):
+            assert proc.poll() is None and time.monotonic() < deadline, "results.npz unseen"
+            time.sleep(0.002)
+        os.killpg(proc.pid, signal.SIGINT)
+        _, err = proc.communicate(timeout=120)
+    finally:
+        if proc.poll() is None:
+            os.killpg(proc.pid, signal.SIGKILL)
+            proc.communicate()
+    assert proc.returncode == cli.EXIT_INTERRUPTED, err
+    assert f"complete files in {out}: results.npz".encode() in err, err
+    result = SimResult.load(out / "results.npz")
+    assert result.status == "completed" and len(result.t) == 40_001
+    assert names(out) == ["results.npz"]
