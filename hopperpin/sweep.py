@@ -67,6 +67,7 @@ from .exceptions import ConfigError, HopperpinError, MissingOptionalDependency, 
 from .files import atomic_write
 from .model import HopperModel
 from .scenarios import RunConfig
+from .sweep_cluster import check_scheduler
 from .sweep_spec import SweepSpec
 from .sweep_table import (
     METRIC_COLUMNS,
@@ -97,8 +98,8 @@ JOURNAL_NAME = "journal.jsonl"
 
 #: The most runs in one chunk (a chunk's rows reach the journal together).
 MAX_CHUNK = 32
-#: How long to try to reach a Dask scheduler.
-SCHEDULER_TIMEOUT = "10s"
+#: How long to try to reach a Dask scheduler [s].
+SCHEDULER_TIMEOUT = 10.0
 
 
 class SweepError(HopperpinError, RuntimeError):
@@ -374,6 +375,8 @@ class _Dask(_Executor):
             from distributed import Client
         except ImportError as exc:
             raise MissingOptionalDependency("dask.distributed", "cluster") from exc
+        # Asked first: Dask's client waits for ever on a server that never answers.
+        check_scheduler(address, SCHEDULER_TIMEOUT)
         try:
             self._client = Client(address, timeout=SCHEDULER_TIMEOUT)
         except (OSError, ValueError, TypeError) as exc:

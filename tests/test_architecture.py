@@ -50,7 +50,8 @@ LAYERS: list[tuple[str, set[str]]] = [
     ),
     (
         "analysis",
-        {"metrics", "stability", "gait", "sweep_spec", "sweep_table", "sweep"} | {"robustness"},
+        {"metrics", "stability", "gait", "sweep_spec", "sweep_table", "sweep_cluster", "sweep"}
+        | {"robustness"},
     ),
     ("plots | viz", {"plots", "viz", "mjcf", "sweep_plots", "robustness_plots"}),
     ("envs", {"envs"}),
@@ -94,8 +95,9 @@ ALLOWED: dict[str, set[str]] = {
     "gait": {"control", "engine", "exceptions", "model", "recording", "scenarios", "stability"},
     "sweep_spec": {"config", "exceptions", "scenarios"},
     "sweep_table": {"exceptions", "files", "metrics", "results", "scenarios"},
+    "sweep_cluster": {"exceptions"},
     "sweep": {"batch", "exceptions", "files", "gait", "model", "scenarios"}
-    | {"sweep_spec", "sweep_table"},
+    | {"sweep_cluster", "sweep_spec", "sweep_table"},
     "sweep_plots": {"exceptions", "plots", "sweep"},
     "robustness": {"exceptions", "sweep"},
     "robustness_plots": {"robustness", "sweep"},

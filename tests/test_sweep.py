@@ -404,11 +404,13 @@ def test_an_unreachable_scheduler_is_one_clear_error(
     pytest.importorskip("distributed")
     from hopperpin import sweep
 
-    monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT", "1s")
+    monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT", 1.0)
     result, _ = mixed
     with pytest.raises(ParameterError) as info:
         run_sweep(result.spec, scheduler="tcp://127.0.0.1:9")
-    assert info.value.field == "scheduler" and "cannot connect" in str(info.value)
+    message = str(info.value)
+    assert info.value.field == "scheduler" and "'tcp://127.0.0.1:9'" in message
+    assert "connection refused: nothing listens at port 9 of 127.0.0.1" in message
 
 
 @pytest.mark.parametrize(
