@@ -190,3 +190,8 @@ def did_you_mean(word: str, known: Iterable[str], *, listing: str | None = None)
     close = difflib.get_close_matches(word, list(known), n=1)
     hint = f"; did you mean {close[0]}?" if close else ""
     return hint + (f" ({listing})" if listing else "")
+
+
+def counted(n: int, noun: str, plural: str | None = None) -> str:
+    """``n`` and the noun, singular or plural as ``n`` asks: ``1 run``, ``2 runs``, ``0 runs``."""
+    return f"{n:,} {noun if n == 1 else (plural or noun + 's')}"

@@ -63,7 +63,13 @@ from typing import Any
 import numpy as np
 
 from .batch import BatchSimulator
-from .exceptions import ConfigError, HopperpinError, MissingOptionalDependency, ParameterError
+from .exceptions import (
+    ConfigError,
+    HopperpinError,
+    MissingOptionalDependency,
+    ParameterError,
+    counted,
+)
 from .files import atomic_write
 from .model import HopperModel
 from .scenarios import RunConfig
@@ -587,7 +593,7 @@ def run_sweep(
     wall = time.perf_counter() - wall0
     if interrupted:
         kept = f", kept in {folder / JOURNAL_NAME}" if journal is not None else ""
-        message = f"interrupted: {len(done)} of {len(spec)} runs finished{kept}" + (
+        message = f"interrupted: {len(done)} of {counted(len(spec), 'run')} finished{kept}" + (
             "; run the same sweep again to resume" if journal is not None else ""
         )
         return SweepResult(
@@ -613,11 +619,11 @@ def run_sweep(
         )
     outcome = ", ".join(f"{n} {status}" for status, n in _count(rows).items())
     if executed:
-        ran = f"{executed} run now in {wall:.1f} s on {where}"
+        ran = f"{counted(executed, 'run')} now in {wall:.1f} s on {where}"
         ran += f", {resumed} from the journal" if resumed else ""
     else:
         ran = "all from the journal"
-    message = f"{len(spec)} runs ({outcome}); {ran}"
+    message = f"{counted(len(spec), 'run')} ({outcome}); {ran}"
     return SweepResult(
         "completed", message, spec, columns, rows, resumed, executed, wall, where, folder, files
     )

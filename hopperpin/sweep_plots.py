@@ -27,7 +27,7 @@ from typing import TYPE_CHECKING, Any
 
 import numpy as np
 
-from .exceptions import MissingOptionalDependency
+from .exceptions import MissingOptionalDependency, counted
 from .plots import save_figure
 
 if TYPE_CHECKING:  # pragma: no cover
@@ -147,7 +147,7 @@ def _lines(result: SweepResult) -> Figure:
     if labels is not None:
         axes[-1].set_xticks(np.arange(len(labels)), labels)
     axes[-1].set_xlabel(axis.field)
-    fig.suptitle(f"sweep {result.spec.name}: {len(x)} runs")
+    fig.suptitle(f"sweep {result.spec.name}: {counted(len(x), 'run')}")
     return fig
 
 
@@ -295,15 +295,16 @@ def sweep_figures(result: SweepResult) -> dict[str, Figure]:
         "sweep_outcome": draw(
             result,
             outcome_codes(result).astype(float),
-            f"{name}: outcome\nstable: each of the last {last} hops within {tol:g} m/s of "
-            "the desired speed",
+            f"{name}: outcome\nstable: each of the last {counted(last, 'hop')} within "
+            f"{tol:g} m/s of the desired speed",
             "",
             outcome=True,
         ),
         "sweep_speed_error": draw(
             result,
             _completed_only(result, result.column("worst_speed_error")),
-            f"{name}: worst speed error of the last {last} hops\n(grey: the run did not complete)",
+            f"{name}: worst speed error of the last {counted(last, 'hop')}\n"
+            "(grey: the run did not complete)",
             "|hop mean speed - desired speed| [m/s]",
         ),
     }

@@ -70,6 +70,7 @@ from .exceptions import (
     ConfigError,
     ParameterError,
     StiffnessWarning,
+    counted,
     did_you_mean,
     format_value,
     type_name,
@@ -320,7 +321,7 @@ def sweep_spec_from_dict(
                     source,
                     f"[list] {axis.field}",
                     list(axis.values),
-                    f"has {len(axis.values)} values, but {first.field} has "
+                    f"has {counted(len(axis.values), 'value')}, but {first.field} has "
                     f"{len(first.values)}: give every field one value per run",
                 )
         _check_count(source, len(first.values), "the list has")

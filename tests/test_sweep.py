@@ -174,7 +174,7 @@ BAD_SPECS = [
     ),
     (
         "[list]\ncontroller.desired_speed = [0.5, 1.0]\nground.normal_stiffness = [2e4]\n",
-        ["[list] ground.normal_stiffness = [20000.0]", "1 values", "has 2"],
+        ["[list] ground.normal_stiffness = [20000.0]", "has 1 value,", "has 2"],
     ),
     (
         "[random]\nsamples = 3\ncontroller.desired_speed = { low = 0, high = 1 }\n",
@@ -660,6 +660,25 @@ def test_cli_sweep_writes_table_description_and_figures(
     assert cli.main(["sweep", str(spec), "--out", str(out), "--quiet"]) == 0
     assert capsys.readouterr().out == ""
     assert (out / TABLE_NAME).read_bytes() == table
+
+
+def test_the_summary_counts_in_words(tmp_path: Path) -> None:
+    """One run is "1 run", more are "runs": in the summary, its resumed form and its
+    interrupted form."""
+    one = write(tmp_path, "[list]\nsim.duration = [0.1]\n", "one.toml")
+    result = run_sweep(load_sweep_spec(one), workers=0)
+    assert result.message.startswith("1 run (1 completed, 0 stable); 1 run now in "), result
+    two = write(tmp_path, "[list]\nsim.duration = [0.1, 0.2]\n", "two.toml")
+    spec = load_sweep_spec(two)
+    out = tmp_path / "two"
+    first = run_sweep(spec, out=out, workers=0)
+    assert first.message.startswith("2 runs (2 completed, 0 stable); 2 runs now in "), first
+    lines = (out / JOURNAL_NAME).read_text().splitlines(keepends=True)
+    (out / JOURNAL_NAME).write_text("".join(lines[:2]))  # run 1 to do again
+    again = run_sweep(spec, out=out, workers=0)
+    assert again.message.startswith("2 runs (2 completed, 0 stable); 1 run now in "), again
+    assert again.message.endswith(", 1 from the journal"), again
+    assert run_sweep(spec, out=out, workers=0).message.endswith("; all from the journal")
 
 
 def test_cli_default_folder_is_named_after_the_sweep(
