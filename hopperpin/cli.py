@@ -1001,7 +1001,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from .outputs import check_writable, safe_name
     from .sweep import SweepError, run_sweep
     from .sweep_spec import load_sweep_spec
-    from .sweep_table import JournalMismatch
+    from .sweep_table import FolderInUse, JournalMismatch
 
     if args.workers is not None and args.scheduler is not None:
         raise InputError("--workers and --scheduler: give one (a cluster's workers run the runs)")
@@ -1028,7 +1028,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             restart=args.restart,
             progress=not args.quiet and sys.stderr.isatty(),
         )
-    except JournalMismatch as exc:
+    except (JournalMismatch, FolderInUse) as exc:
         raise InputError(str(exc)) from exc
     except SweepError as exc:
         _error(f"{exc}; the finished runs are kept in {out_dir}")

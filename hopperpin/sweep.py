@@ -26,11 +26,12 @@ byte, whichever executor ran it and however the runs were chunked.
 Resuming. With an output folder, every chunk's rows go to the journal
 (:class:`~hopperpin.sweep_table.Journal`) as the chunk finishes; a sweep run
 again into the same folder takes the runs from there and runs only the
-others. Ctrl-C stops handing out chunks, waits for those under way on worker
-processes (a second Ctrl-C stops at once) and keeps their rows; in this
-process, the batch under way is abandoned (its runs are not finished). The
-table (``sweep.csv``) and its description (``sweep.json``) are written when
-every run is in the journal.
+others. Ctrl-C stops handing out chunks and abandons those under way (the
+worker processes are ended, the batch in this process interrupted, the Dask
+tasks cancelled), so the sweep ends at once; their runs are done on resuming,
+and no run is journaled twice. One sweep at a time writes into a folder
+(:class:`~hopperpin.sweep_table.FolderLock`). The table (``sweep.csv``) and its
+description (``sweep.json``) are written when every run is in the journal.
 
 Multipliers. When the spec asks for them (``multipliers = true``), each run that
 completed is handed to a stability function ``stability(cfg, hopper)``, by
@@ -72,6 +73,7 @@ from .exceptions import (
 )
 from .files import atomic_write
 from .model import HopperModel
+from .outputs import sigint_deferred
 from .scenarios import RunConfig
 from .sweep_cluster import check_scheduler
 from .sweep_spec import SweepSpec
@@ -80,6 +82,7 @@ from .sweep_table import (
     RUN_COLUMN,
     STABILITY_COLUMNS,
     Column,
+    FolderLock,
     Journal,
     column_descriptions,
     multiplier_columns,
@@ -278,6 +281,9 @@ class _Executor(abc.ABC):
     def close(self) -> None:  # noqa: B027 - nothing to release by default (in this process)
         """Release the workers."""
 
+    def stop(self) -> None:  # noqa: B027 - nothing under way by default (in this process)
+        """Abandon the chunks under way at once and release the workers (after Ctrl-C)."""
+
 
 class _InProcess(_Executor):
     def __init__(self) -> None:
@@ -346,32 +352,24 @@ class _Processes(_Executor):
                 "processes must run it under if __name__ == '__main__': (they are started "
                 "by spawn, which imports the script), or give workers=0"
             ) from exc
-        except KeyboardInterrupt:
-            # Hand out no more; the chunks under way finish and are kept. A second
-            # Ctrl-C while they finish stops the workers at once.
-            for future in futures:
-                future.cancel()
-            try:
-                for future in cf.as_completed(futures):
-                    if not future.cancelled():
-                        yield futures[future], future.result()
-            except KeyboardInterrupt:
-                self._stop()
-            raise
 
-    def _stop(self) -> None:
-        """End the worker processes now (this executor's own, by their process objects)."""
+    def stop(self) -> None:
+        """End the worker processes now (this executor's own, by their process objects):
+        the chunks under way are abandoned, to be run again on resuming."""
+        if self._stopped:
+            return
         self._stopped = True
-        for process in list(getattr(self._pool, "_processes", {}).values()):
-            process.terminate()
-        self._pool.shutdown(wait=False, cancel_futures=True)
+        with _sigint_ignored():
+            for process in list((getattr(self._pool, "_processes", None) or {}).values()):
+                process.terminate()
+            self._pool.shutdown(wait=False, cancel_futures=True)
 
     def close(self) -> None:
         if not self._stopped:
             try:
                 self._pool.shutdown(wait=True, cancel_futures=True)
             except KeyboardInterrupt:
-                self._stop()
+                self.stop()
                 raise
 
 
@@ -540,6 +538,7 @@ def run_sweep(
             reached, multipliers asked for without a stability function.
         JournalMismatch: ``out`` holds the journal of another sweep (and not
             ``restart``).
+        FolderInUse: Another sweep is running into ``out``.
         MissingOptionalDependency: A scheduler without dask.distributed installed.
     """
     wall0 = time.perf_counter()
@@ -548,85 +547,136 @@ def run_sweep(
         stability = _default_stability(spec)
     fingerprint = spec.fingerprint(None if stability is None else _name(stability))
     folder = None if out is None else Path(out)
-    journal = None
-    done: dict[int, dict[str, Any]] = {}
-    if folder is not None:
-        if restart:
-            for name in (JOURNAL_NAME, TABLE_NAME, DESCRIPTION_NAME):
-                (folder / name).unlink(missing_ok=True)
-        journal = Journal(folder / JOURNAL_NAME, fingerprint, len(spec))
-        done = dict(journal.done)
-    resumed = len(done)
-    todo = [i for i in range(len(spec)) if i not in done]
-    executor = None
-    interrupted = False
+    # One sweep at a time in a folder, from before a restart discards its files until
+    # the table is written; the system releases the lock however the process ends.
+    lock = None if folder is None else FolderLock(folder)
     try:
-        if todo:
-            executor = _executor(workers, scheduler)
-            chunks = _chunks(spec, todo, executor.parallel)
-            args = (spec.last_hops, spec.speed_tolerance, stability)
-            bar = _bar(len(spec), resumed, spec.name, progress)
-            try:
-                for runs, rows in executor.results(chunks, args):
-                    finished = list(zip(runs, rows, strict=True))
-                    if journal is not None:
-                        journal.append(finished)
-                    done.update(finished)
-                    bar.update(len(runs))
-                bar.refresh()  # the last count drawn, however soon after the last update
-            except KeyboardInterrupt:
-                interrupted = True
-            finally:
-                bar.close()
-    finally:
+        journal = None
+        done: dict[int, dict[str, Any]] = {}
+        if folder is not None:
+            if restart:
+                for name in (JOURNAL_NAME, TABLE_NAME, DESCRIPTION_NAME):
+                    (folder / name).unlink(missing_ok=True)
+            journal = Journal(folder / JOURNAL_NAME, fingerprint, len(spec))
+            done = dict(journal.done)
+        resumed = len(done)
+        todo = [i for i in range(len(spec)) if i not in done]
+        executor = None
+        interrupted = False
         try:
-            if executor is not None:
-                executor.close()
+            if todo:
+                executor = _executor(workers, scheduler)
+                interrupted = _execute(executor, spec, todo, stability, journal, done, progress)
         finally:
-            if journal is not None:
-                journal.close()
-    executed = len(done) - resumed
-    rows = tuple(done[i] for i in sorted(done))
-    columns = _table_columns(spec, rows, stability is not None)
-    rows = tuple({**_swept(spec, i), **done[i], "run": i} for i in sorted(done))
-    where = executor.description if executor is not None else "nothing to run"
-    wall = time.perf_counter() - wall0
-    if interrupted:
-        kept = f", kept in {folder / JOURNAL_NAME}" if journal is not None else ""
-        message = f"interrupted: {len(done)} of {counted(len(spec), 'run')} finished{kept}" + (
-            "; run the same sweep again to resume" if journal is not None else ""
+            try:
+                if executor is not None:
+                    executor.close()
+            finally:
+                if journal is not None:
+                    journal.close()
+        where = executor.description if executor is not None else "nothing to run"
+        return _Run(spec, folder, fingerprint, stability, where, wall0, resumed).result(
+            done, interrupted
         )
+    finally:
+        if lock is not None:
+            lock.release()
+
+
+def _execute(
+    executor: _Executor,
+    spec: SweepSpec,
+    todo: Sequence[int],
+    stability: StabilityFunction | None,
+    journal: Journal | None,
+    done: dict[int, dict[str, Any]],
+    progress: bool,
+) -> bool:
+    """Run the runs ``todo`` on ``executor`` into ``journal`` and ``done``; True when
+    interrupted (Ctrl-C: no more chunks handed out, those under way abandoned)."""
+    chunks = _chunks(spec, todo, executor.parallel)
+    args = (spec.last_hops, spec.speed_tolerance, stability)
+    bar = _bar(len(spec), len(spec) - len(todo), spec.name, progress)
+    results = executor.results(chunks, args)
+    try:
+        for runs, rows in results:
+            finished = list(zip(runs, rows, strict=True))
+            with sigint_deferred():  # a chunk's rows are in the journal and counted, or not
+                if journal is not None:
+                    journal.append(finished)
+                done.update(finished)
+            bar.update(len(runs))
+        bar.refresh()  # the last count drawn, however soon after the last update
+    except KeyboardInterrupt:
+        executor.stop()
+        return True
+    finally:
+        results.close()
+        bar.close()
+    return False
+
+
+@dataclass(frozen=True)
+class _Run:
+    """What a sweep's result is made of, besides its rows."""
+
+    spec: SweepSpec
+    folder: Path | None
+    fingerprint: str
+    stability: StabilityFunction | None
+    where: str
+    wall0: float
+    resumed: int
+
+    def result(self, done: dict[int, dict[str, Any]], interrupted: bool) -> SweepResult:
+        """The result; with every run done, the table and its description written."""
+        spec, folder = self.spec, self.folder
+        rows = tuple(done[i] for i in sorted(done))
+        columns = _table_columns(spec, rows, self.stability is not None)
+        rows = tuple({**_swept(spec, i), **done[i], "run": i} for i in sorted(done))
+        wall = time.perf_counter() - self.wall0
+        executed = len(done) - self.resumed
+        files: tuple[Path, ...] = ()
+        if interrupted:
+            message = f"interrupted: {len(done)} of {counted(len(spec), 'run')} finished"
+            if folder is not None:
+                message += f", kept in {folder / JOURNAL_NAME}; run the same sweep again to resume"
+        else:
+            if folder is not None:
+                table = write_table(folder / TABLE_NAME, columns, rows)
+                described = _describe(
+                    folder / DESCRIPTION_NAME,
+                    spec,
+                    columns,
+                    rows,
+                    self.fingerprint,
+                    self.stability,
+                    self.where,
+                    wall,
+                    self.resumed,
+                    executed,
+                )
+                files = (table, described)
+            outcome = ", ".join(f"{n} {status}" for status, n in _count(rows).items())
+            ran = "all from the journal"
+            if executed:
+                ran = f"{counted(executed, 'run')} now in {wall:.1f} s on {self.where}"
+                ran += f", {self.resumed} from the journal" if self.resumed else ""
+            message = f"{counted(len(spec), 'run')} ({outcome}); {ran}"
+        status = "interrupted" if interrupted else "completed"
         return SweepResult(
-            "interrupted", message, spec, columns, rows, resumed, executed, wall, where, folder
+            status,
+            message,
+            spec,
+            columns,
+            rows,
+            self.resumed,
+            executed,
+            wall,
+            self.where,
+            folder,
+            files,
         )
-    files: tuple[Path, ...] = ()
-    if folder is not None:
-        table = write_table(folder / TABLE_NAME, columns, rows)
-        files = (
-            table,
-            _describe(
-                folder / DESCRIPTION_NAME,
-                spec,
-                columns,
-                rows,
-                fingerprint,
-                stability,
-                where,
-                wall,
-                resumed,
-                executed,
-            ),
-        )
-    outcome = ", ".join(f"{n} {status}" for status, n in _count(rows).items())
-    if executed:
-        ran = f"{counted(executed, 'run')} now in {wall:.1f} s on {where}"
-        ran += f", {resumed} from the journal" if resumed else ""
-    else:
-        ran = "all from the journal"
-    message = f"{counted(len(spec), 'run')} ({outcome}); {ran}"
-    return SweepResult(
-        "completed", message, spec, columns, rows, resumed, executed, wall, where, folder, files
-    )
 
 
 def _swept(spec: SweepSpec, i: int) -> dict[str, Any]:

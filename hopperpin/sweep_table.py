@@ -27,10 +27,16 @@ is killed (SIGKILL, Ctrl-C) keeps every run that reached it; run again, it
 skips those runs and does the others; the table is written from the journal
 once every run is in it. A half-written last line (the kill came mid-write) is
 not a finished run and is dropped.
+
+One sweep at a time writes into a folder: :class:`FolderLock` holds an OS lock
+(``flock``) on ``sweep.lock`` there while the sweep runs, which the system
+releases when the process ends, however it ends; a second sweep into the folder
+is refused (:class:`FolderInUse`) and names the process that holds it.
 """
 
 from __future__ import annotations
 
+import contextlib
 import csv
 import io
 import json
@@ -53,6 +59,8 @@ __all__ = [
     "METRIC_COLUMNS",
     "STABILITY_COLUMNS",
     "Column",
+    "FolderInUse",
+    "FolderLock",
     "Journal",
     "JournalMismatch",
     "column_descriptions",
@@ -434,3 +442,94 @@ class Journal:
         if self._handle is not None:
             self._handle.close()
             self._handle = None
+
+
+# --------------------------------------------------------------------------- the folder's lock
+#: The lock file a running sweep holds in its folder.
+LOCK_NAME = "sweep.lock"
+
+try:
+    import fcntl
+except ImportError:  # pragma: no cover - a system without flock: the folder is not locked
+    fcntl = None  # type: ignore[assignment]
+
+
+class FolderInUse(HopperpinError, RuntimeError):
+    """Another sweep is running into the same folder.
+
+    Attributes:
+        path: The folder.
+        pid: The process that runs the other sweep (``None`` when it did not say).
+    """
+
+    def __init__(self, message: str, path: Path, pid: int | None) -> None:
+        super().__init__(message)
+        self.path = path
+        self.pid = pid
+
+
+class FolderLock:
+    """An exclusive OS lock on ``folder/sweep.lock``, which holds the owner's process id.
+
+    Taken at once or refused; released by :meth:`release`, which removes the file, or,
+    whatever ends the process (a kill included), by the system, which leaves the file
+    for the next sweep to take.
+
+    Raises:
+        FolderInUse: Another process holds it.
+    """
+
+    def __init__(self, folder: str | os.PathLike[str]) -> None:
+        self.folder = Path(folder)
+        self.path = self.folder / LOCK_NAME
+        self._fd: int | None = None
+        if fcntl is None:  # pragma: no cover
+            return
+        self.folder.mkdir(parents=True, exist_ok=True)
+        while self._fd is None:
+            fd = os.open(self.path, os.O_RDWR | os.O_CREAT, 0o666)
+            try:
+                fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+            except OSError:
+                pid = _holder(fd)
+                os.close(fd)
+                who = f"process {pid}" if pid is not None else "another process"
+                raise FolderInUse(
+                    f"{self.folder}: another sweep ({who}) is running into this folder; wait "
+                    "for it to end, or give another output folder",
+                    self.folder,
+                    pid,
+                ) from None
+            if _same_file(fd, self.path):
+                self._fd = fd
+            else:  # its holder removed it as this process opened it: take the next one
+                os.close(fd)
+        os.ftruncate(self._fd, 0)
+        os.write(self._fd, f"{os.getpid()}\n".encode())
+
+    def release(self) -> None:
+        """Let another sweep into the folder (the file removed while still locked)."""
+        if self._fd is not None:
+            fd, self._fd = self._fd, None
+            with contextlib.suppress(OSError):
+                self.path.unlink()
+            os.close(fd)  # closing the file releases the lock
+
+
+def _same_file(fd: int, path: Path) -> bool:
+    """True when ``path`` is still the open file ``fd``."""
+    try:
+        on_disk = path.stat()
+    except OSError:
+        return False
+    opened = os.fstat(fd)
+    return (on_disk.st_dev, on_disk.st_ino) == (opened.st_dev, opened.st_ino)
+
+
+def _holder(fd: int) -> int | None:
+    """The process id the lock's holder wrote, if it did."""
+    try:
+        text = os.pread(fd, 32, 0).decode("ascii", errors="replace").strip()
+    except OSError:
+        return None
+    return int(text) if text.isdigit() else None

@@ -96,7 +96,7 @@ ALLOWED: dict[str, set[str]] = {
     "sweep_spec": {"config", "exceptions", "scenarios"},
     "sweep_table": {"exceptions", "files", "metrics", "results", "scenarios"},
     "sweep_cluster": {"exceptions"},
-    "sweep": {"batch", "exceptions", "files", "gait", "model", "scenarios"}
+    "sweep": {"batch", "exceptions", "files", "gait", "model", "outputs", "scenarios"}
     | {"sweep_cluster", "sweep_spec", "sweep_table"},
     "sweep_plots": {"exceptions", "plots", "sweep"},
     "robustness": {"exceptions", "sweep"},
