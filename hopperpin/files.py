@@ -8,9 +8,12 @@ arrays and paths into :func:`json.dumps`.
 
 from __future__ import annotations
 
+import contextlib
 import os
+import signal
 import tempfile
-from collections.abc import Iterator
+import threading
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 from typing import Any
@@ -63,3 +66,35 @@ def json_default(obj: Any) -> Any:
     if isinstance(obj, Path):
         return str(obj)
     raise TypeError(f"meta holds {type(obj).__name__} {obj!r}, which is not JSON-able")
+
+
+@contextlib.contextmanager
+def sigint_deferred(
+    second_stops: bool = False, notice: Callable[[], None] | None = None
+) -> Iterator[None]:
+    """Hold a Ctrl-C (SIGINT) until the block ends, then raise KeyboardInterrupt.
+
+    With ``second_stops``, a second Ctrl-C while the block runs raises at once: for
+    work worth finishing (a file being written) that the user may still cut short;
+    ``notice`` is called at the first (to say so). Outside the main thread (where no
+    signal arrives) the block just runs.
+    """
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    received: list[Any] = []
+
+    def hold(signum: int, frame: Any) -> None:
+        received.append(signum)
+        if second_stops and len(received) > 1:
+            raise KeyboardInterrupt
+        if notice is not None:
+            notice()
+
+    previous = signal.signal(signal.SIGINT, hold)
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGINT, previous)
+    if received:
+        raise KeyboardInterrupt

@@ -174,7 +174,7 @@ BAD_SPECS = [
     ),
     (
         "[list]\ncontroller.desired_speed = [0.5, 1.0]\nground.normal_stiffness = [2e4]\n",
-        ["[list] ground.normal_stiffness = [20000.0]", "1 values", "has 2"],
+        ["[list] ground.normal_stiffness = [20000.0]", "has 1 value,", "has 2"],
     ),
     (
         "[random]\nsamples = 3\ncontroller.desired_speed = { low = 0, high = 1 }\n",
@@ -191,6 +191,14 @@ BAD_SPECS = [
     (
         "seed = -1\n[random]\nsamples = 3\ncontroller.desired_speed = { low = 0, high = 1 }\n",
         ["seed = -1", "integer >= 0"],
+    ),
+    (  # TOML puts a key written after [random] into it: seed is a top-level key
+        "[random]\nseed = 1\nsamples = 3\ncontroller.desired_speed = { low = 0, high = 1 }\n",
+        ["[random] seed = 1", "seed is a top-level key of the spec, not of [random]"],
+    ),
+    (
+        "[grid]\nlast_hops = 3\ncontroller.desired_speed = [0, 1]\n",
+        ["[grid] last_hops = 3", "last_hops is a top-level key of the spec, not of [grid]"],
     ),
     ("[grid]\nsim.duration = [1.0]\n[list]\nsim.dt = [1e-4]\n", ["one table of", "not 2"]),
     ("[set]\nsim.duration = 1.0\n", ["nothing to sweep"]),
@@ -396,11 +404,13 @@ def test_an_unreachable_scheduler_is_one_clear_error(
     pytest.importorskip("distributed")
     from hopperpin.sweeps import run as sweep
 
-    monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT", "1s")
+    monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT", 1.0)
     result, _ = mixed
     with pytest.raises(ParameterError) as info:
         run_sweep(result.spec, scheduler="tcp://127.0.0.1:9")
-    assert info.value.field == "scheduler" and "cannot connect" in str(info.value)
+    message = str(info.value)
+    assert info.value.field == "scheduler" and "'tcp://127.0.0.1:9'" in message
+    assert "connection refused: nothing listens at port 9 of 127.0.0.1" in message
 
 
 @pytest.mark.parametrize(
@@ -652,6 +662,25 @@ def test_cli_sweep_writes_table_description_and_figures(
     assert (out / TABLE_NAME).read_bytes() == table
 
 
+def test_the_summary_counts_in_words(tmp_path: Path) -> None:
+    """One run is "1 run", more are "runs": in the summary, its resumed form and its
+    interrupted form."""
+    one = write(tmp_path, "[list]\nsim.duration = [0.1]\n", "one.toml")
+    result = run_sweep(load_sweep_spec(one), workers=0)
+    assert result.message.startswith("1 run (1 completed, 0 stable); 1 run now in "), result
+    two = write(tmp_path, "[list]\nsim.duration = [0.1, 0.2]\n", "two.toml")
+    spec = load_sweep_spec(two)
+    out = tmp_path / "two"
+    first = run_sweep(spec, out=out, workers=0)
+    assert first.message.startswith("2 runs (2 completed, 0 stable); 2 runs now in "), first
+    lines = (out / JOURNAL_NAME).read_text().splitlines(keepends=True)
+    (out / JOURNAL_NAME).write_text("".join(lines[:2]))  # run 1 to do again
+    again = run_sweep(spec, out=out, workers=0)
+    assert again.message.startswith("2 runs (2 completed, 0 stable); 1 run now in "), again
+    assert again.message.endswith(", 1 from the journal"), again
+    assert run_sweep(spec, out=out, workers=0).message.endswith("; all from the journal")
+
+
 def test_cli_default_folder_is_named_after_the_sweep(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
@@ -705,6 +734,20 @@ def test_shipped_sweep_spec_is_valid() -> None:
     for path in sorted((root / "configs" / "sweeps").glob("*.toml")):
         spec = load_sweep_spec(path)
         assert len(spec) > 1 and spec.name == path.stem
+
+
+def test_the_specs_in_the_docs_are_valid(tmp_path: Path) -> None:
+    """docs/sweeps.md's TOML examples load as they stand (the random one's seed at the top)."""
+    import re
+
+    root = Path(__file__).resolve().parent.parent
+    blocks = re.findall(r"```toml\n(.*?)```", (root / "docs" / "sweeps.md").read_text(), re.S)
+    assert len(blocks) >= 2
+    modes = []
+    for k, text in enumerate(blocks):
+        spec = load_sweep_spec(write(tmp_path, text, f"doc{k}.toml"))
+        modes.append(spec.mode)
+    assert "random" in modes
 
 
 # --------------------------------------------------------------------------- figures

@@ -739,6 +739,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     figures = not args.no_figures
     animation = not args.no_animation
     _check_optional(figures, animation)
+    from hopperpin.files import sigint_deferred
     from hopperpin.io.outputs import OutputFolder, check_writable, safe_name
 
     out_dir = args.out if args.out is not None else Path("out") / safe_name(cfg.name)
@@ -769,7 +770,9 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     stage = folder.staging
     table = ""
     try:
-        result.save(stage / "results.npz")
+        # The results first, and finished even on a Ctrl-C (a second one stops at once).
+        with sigint_deferred(second_stops=True, notice=_finishing_results):
+            result.save(stage / "results.npz")
         if args.csv:
             result.to_csv(stage / "results.csv")
         summary, table = _summary(result, cfg, wall0, out_dir)
@@ -798,6 +801,10 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     if code != EXIT_OK:
         print(f"{_PROG}: {outcome}; the results so far are saved in {out_dir}", file=sys.stderr)
     return code
+
+
+def _finishing_results() -> None:
+    print(f"{_PROG}: finishing results.npz (Ctrl-C again to stop at once)", file=sys.stderr)
 
 
 def status_line(result: Any) -> str:
@@ -1026,7 +1033,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     from hopperpin.io.outputs import check_writable, safe_name
     from hopperpin.sweeps.run import SweepError, run_sweep
     from hopperpin.sweeps.spec import load_sweep_spec
-    from hopperpin.sweeps.table import JournalMismatch
+    from hopperpin.sweeps.table import FolderInUse, JournalMismatch
 
     if args.workers is not None and args.scheduler is not None:
         raise InputError("--workers and --scheduler: give one (a cluster's workers run the runs)")
@@ -1053,7 +1060,7 @@ def cmd_sweep(args: argparse.Namespace) -> int:
             restart=args.restart,
             progress=not args.quiet and sys.stderr.isatty(),
         )
-    except JournalMismatch as exc:
+    except (JournalMismatch, FolderInUse) as exc:
         raise InputError(str(exc)) from exc
     except SweepError as exc:
         _error(f"{exc}; the finished runs are kept in {out_dir}")

@@ -15,16 +15,13 @@ configuration's ``name = "../../x"`` cannot write outside the output folder.
 
 from __future__ import annotations
 
-import contextlib
 import os
 import re
 import shutil
-import signal
 import tempfile
-import threading
-from collections.abc import Iterator
 from pathlib import Path
-from typing import Any
+
+from hopperpin.files import sigint_deferred
 
 #: The outputs of a run, by name or pattern (the figures as ``fig06_trajectories.png`` ...).
 OUTPUT_PATTERNS: tuple[str, ...] = (
@@ -110,7 +107,7 @@ class OutputFolder:
         Returns:
             The published files, in ``target``.
         """
-        with _sigint_deferred():
+        with sigint_deferred():
             new = self.complete_files()
             names = {p.name for p in new}
             for old in previous_outputs(self.target):
@@ -146,19 +143,3 @@ def _alive(pid: int) -> bool:
     except OSError:  # exists, owned by someone else
         return True
     return True
-
-
-@contextlib.contextmanager
-def _sigint_deferred() -> Iterator[None]:
-    """Hold a Ctrl-C (SIGINT) until the block ends, then raise KeyboardInterrupt."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-    received: list[Any] = []
-    previous = signal.signal(signal.SIGINT, lambda signum, frame: received.append(signum))
-    try:
-        yield
-    finally:
-        signal.signal(signal.SIGINT, previous)
-    if received:
-        raise KeyboardInterrupt

@@ -69,6 +69,7 @@ from hopperpin.exceptions import (
     ConfigError,
     ParameterError,
     StiffnessWarning,
+    counted,
     did_you_mean,
     format_value,
     type_name,
@@ -320,7 +321,7 @@ def sweep_spec_from_dict(
                     source,
                     f"[list] {axis.field}",
                     list(axis.values),
-                    f"has {len(axis.values)} values, but {first.field} has "
+                    f"has {counted(len(axis.values), 'value')}, but {first.field} has "
                     f"{len(first.values)}: give every field one value per run",
                 )
         _check_count(source, len(first.values), "the list has")
@@ -429,6 +430,14 @@ def _fields(source: str, table_name: str, table: Any, base: RunConfig) -> dict[s
     for key, value in table.items():
         walk(str(key), value)
     for field in out:
+        if field in _TOP_KEYS and field not in names:
+            raise _error(
+                source,
+                f"[{table_name}] {field}",
+                out[field],
+                f"{field} is a top-level key of the spec, not of [{table_name}]: write it "
+                "above the first table",
+            )
         if field not in names:
             try:
                 if "[" in field:  # an element: its index is checked on the base
