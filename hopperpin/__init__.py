@@ -23,9 +23,10 @@ to it. The main entry points:
 
 from __future__ import annotations
 
+from hopperpin.analysis.fixed_point import find_fixed_point
+from hopperpin.analysis.floquet import floquet_multipliers
 from hopperpin.analysis.gait import gait_stability
 from hopperpin.analysis.metrics import HopMetrics, hop_metrics
-from hopperpin.analysis.stability import find_fixed_point, floquet_multipliers
 from hopperpin.control import (
     FlightPlan,
     HeldTorque,

@@ -20,12 +20,8 @@ import numpy as np
 from scipy.optimize import brentq, minimize_scalar
 from slip_reference import SpringMassRunner, reference_energy
 
-from hopperpin.analysis.stability import (
-    FixedPointResult,
-    FloquetResult,
-    find_fixed_point,
-    floquet_multipliers,
-)
+from hopperpin.analysis.fixed_point import FixedPointResult, find_fixed_point
+from hopperpin.analysis.floquet import FloquetResult, floquet_multipliers
 
 #: Tolerance on |F(y) - y| [m] for the fixed point; the map at the runner's
 #: default rtol = 1e-10 is smooth to about 1e-15 m, far below it.

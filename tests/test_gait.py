@@ -27,6 +27,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from hopperpin.analysis.floquet import floquet_multipliers
 from hopperpin.analysis.gait import (
     DEFAULT_STEP,
     IGNORED_MEMORY,
@@ -36,7 +37,6 @@ from hopperpin.analysis.gait import (
     return_map,
     settle,
 )
-from hopperpin.analysis.stability import floquet_multipliers
 from hopperpin.cli import main
 from hopperpin.control.hopping import MEMORY_FIELDS
 from hopperpin.engine.compiled import CompiledBatch

@@ -61,11 +61,10 @@ from slip_bands import (
 )
 from slip_reference import SpringMassRunner, reference_energy
 
-from hopperpin.analysis.stability import (
-    FIXED_POINT_STATUSES,
+from hopperpin.analysis.difference import difference_step
+from hopperpin.analysis.fixed_point import FIXED_POINT_STATUSES, find_fixed_point
+from hopperpin.analysis.floquet import (
     FLOQUET_STATUSES,
-    difference_step,
-    find_fixed_point,
     floquet_multipliers,
     match_spectra,
     multiplier_noise,

@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from hopperpin import cli
-from hopperpin.analysis.stability import floquet_multipliers
+from hopperpin.analysis.floquet import floquet_multipliers
 from hopperpin.exceptions import (
     ConfigError,
     MissingOptionalDependency,

@@ -27,9 +27,9 @@ apex.
 :class:`ApexMap` is the map F (batch-capable: a stack of m states runs as one
 ``CompiledBatch`` of m hoppers, each stopped at its next apex);
 :func:`gait_stability` finds the periodic gait
-(:func:`hopperpin.analysis.stability.find_fixed_point` from the apex that ends a long
+(:func:`hopperpin.analysis.fixed_point.find_fixed_point` from the apex that ends a long
 run of the scenario) and its Floquet multipliers
-(:func:`hopperpin.analysis.stability.floquet_multipliers`). Both work in the scaled coordinates
+(:func:`hopperpin.analysis.floquet.floquet_multipliers`). Both work in the scaled coordinates
 x_j / s_j (:attr:`Coordinate.scale`), so that the residual norm, the difference step and
 the singularity test are dimensionless and balanced across metres, radians and seconds.
 
@@ -51,14 +51,9 @@ from typing import Any
 
 import numpy as np
 
-from hopperpin.analysis.stability import (
-    FixedPointResult,
-    FloquetResult,
-    ReturnMap,
-    find_fixed_point,
-    floquet_multipliers,
-    multiplier_noise,
-)
+from hopperpin.analysis.fixed_point import FixedPointResult, find_fixed_point
+from hopperpin.analysis.floquet import FloquetResult, floquet_multipliers, multiplier_noise
+from hopperpin.analysis.stability import ReturnMap
 from hopperpin.control.hopping import MEMORY_POSITIONS, MEMORY_TIMES
 from hopperpin.engine.compiled import CompiledBatch
 from hopperpin.engine.recording import HopperState
@@ -499,8 +494,8 @@ class GaitStability:
             forward speed over that cycle [m/s].
         evaluations: Map evaluations (hops simulated) in all; ``wall_time`` [s].
         fixed_point_search: The Newton search
-            (:class:`~hopperpin.analysis.stability.FixedPointResult`, scaled coordinates).
-        floquet: The multipliers' computation (:class:`~hopperpin.analysis.stability.FloquetResult`,
+            (:class:`~hopperpin.analysis.fixed_point.FixedPointResult`, scaled coordinates).
+        floquet: The multipliers' computation (:class:`~hopperpin.analysis.floquet.FloquetResult`,
             scaled coordinates; its ``accuracy`` is the largest over every multiplier,
             with the rounding only as noise).
     """
@@ -543,7 +538,7 @@ class GaitStability:
     @property
     def accuracy(self) -> float:
         """The largest of ``multiplier_accuracy``, as
-        :attr:`FloquetResult.accuracy <hopperpin.analysis.stability.FloquetResult>` is (what a
+        :attr:`FloquetResult.accuracy <hopperpin.analysis.floquet.FloquetResult>` is (what a
         sweep's stability function returns, :mod:`hopperpin.sweeps.run`)."""
         return (
             float(np.max(self.multiplier_accuracy)) if len(self.multiplier_accuracy) else math.nan
@@ -658,10 +653,10 @@ def gait_stability(
        its last two apex states (in which a period-2 alternation cancels) is the start.
     2. Measure the map's noise there (:meth:`ApexMap.noise`, its covariance over
        ``noise_phases`` tick phases).
-    3. :func:`~hopperpin.analysis.stability.find_fixed_point` in the scaled coordinates, at the
-       difference step ``step``, to a residual no larger than the noise's norm.
-    4. :func:`~hopperpin.analysis.stability.floquet_multipliers` there, at ``step`` and its half,
-       each multiplier with its accuracy (:attr:`GaitStability.multiplier_accuracy`).
+    3. :func:`~hopperpin.analysis.fixed_point.find_fixed_point` in the scaled coordinates, at
+       the difference step ``step``, to a residual no larger than the noise's norm.
+    4. :func:`~hopperpin.analysis.floquet.floquet_multipliers` there, at ``step`` and its
+       half, each multiplier with its accuracy (:attr:`GaitStability.multiplier_accuracy`).
 
     Args:
         cfg: The run; its controller must be the hopping controller.
