@@ -37,8 +37,9 @@ if __package__ in (None, ""):  # run as a script: make the repository importable
     sys.path.insert(0, str(Path(__file__).resolve().parent.parent))
 
 from hopperpin import get_scenario, load_model
+from hopperpin.analysis.apex_map import ApexMap, settle
 from hopperpin.analysis.floquet import floquet_multipliers
-from hopperpin.analysis.gait import DEFAULT_STEP, ApexMap, gait_stability, settle
+from hopperpin.analysis.gait import DEFAULT_STEP, gait_stability
 from hopperpin.engine.compiled import CompiledBatch
 
 SECTIONS = ("noise", "steps", "decay", "alternation", "gains")

@@ -27,16 +27,10 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
+from hopperpin.analysis.apex_map import ApexMap, return_map, settle
+from hopperpin.analysis.apex_state import IGNORED_MEMORY, STATE_COORDINATES
 from hopperpin.analysis.floquet import floquet_multipliers
-from hopperpin.analysis.gait import (
-    DEFAULT_STEP,
-    IGNORED_MEMORY,
-    STATE_COORDINATES,
-    ApexMap,
-    gait_stability,
-    return_map,
-    settle,
-)
+from hopperpin.analysis.gait import DEFAULT_STEP, gait_stability
 from hopperpin.cli import main
 from hopperpin.control.hopping import MEMORY_FIELDS
 from hopperpin.engine.compiled import CompiledBatch
