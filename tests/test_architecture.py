@@ -1,4 +1,4 @@
-"""The package's shape: its public names, its import layers, its lazy imports.
+"""The package's shape: its public names, its import layers, its lazy imports, its sizes.
 
 The layers, lowest first (``LAYERS``), are the package's folders: a module imports
 only from the folders below its own and from its own, the flat modules beside the
@@ -7,7 +7,9 @@ at module level, inside functions (the lazy ones) and under ``TYPE_CHECKING``. W
 the layers, the contact law is plain numpy and knows nothing of Pinocchio;
 controllers sense the robot through its kinematics and never read the simulator's
 ground state; the engine is the one place where dynamics, contact and control meet;
-matplotlib and meshcat are imported only inside the functions that draw.
+matplotlib and meshcat are imported only inside the functions that draw. No module is
+longer than ``MAX_MODULE_LINES`` and no function than ``MAX_FUNCTION_LINES``, but for the
+exceptions of ``OVERSIZE``, a list that only shrinks.
 """
 
 from __future__ import annotations
@@ -59,6 +61,30 @@ HEAVY = ("matplotlib", "meshcat", "mujoco", "gymnasium")
 #: A heavy package a module may import when it is imported: Gymnasium in the environments'
 #: package, which exists to register with it (nothing else in hopperpin imports that).
 HEAVY_HOME = {"gymnasium": "envs"}
+
+#: The longest module and the longest function allowed [lines]. A function counts from its
+#: ``def`` to its last line (``end_lineno - lineno + 1``), docstring included; a method, or
+#: a function inside another, counts as a function of its own.
+MAX_MODULE_LINES = 600
+MAX_FUNCTION_LINES = 120
+#: What is over those limits today: module (path below hopperpin/) -> what is over,
+#: ``"lines"`` for the module's length, or a function's qualified name (``Class.method``,
+#: ``outer.inner``). The list only shrinks: a new offender fails the test, and so does an
+#: entry that is no longer over (then remove it here).
+OVERSIZE: dict[str, set[str]] = {
+    # Seven commands in one module; the parser, with the shared options three times, in one
+    # function.
+    "cli/__init__.py": {"lines", "build_parser"},
+    # The contact law's linearisation written inside the update.
+    "engine/integrators.py": {"linearly_implicit_update"},
+    # The schema, the override engine, the step-size limits and the catalogue together.
+    "run/scenarios.py": {"lines"},
+    # The three executors, the chunks and the report beside run_sweep, which resumes from
+    # the journal, runs the chunks and writes the table and its description in one body.
+    "sweeps/run.py": {"lines", "run_sweep"},
+    # The spec's classes, every axis kind and their checks beside the reader of the file.
+    "sweeps/spec.py": {"lines", "sweep_spec_from_dict"},
+}
 
 #: Within the viz package, module -> the viz modules it may import: the scene knows
 #: nothing of the HTML export or the live server.
@@ -243,6 +269,69 @@ def test_layers(name: str, path: Path) -> None:
         )
     heavy = {m for m in external & set(HEAVY) if HEAVY_HOME.get(m) != layer}
     assert not heavy, f"{path} imports {sorted(heavy)} at module level; import it lazily"
+
+
+def _oversize(source: str) -> dict[str, int]:
+    """What in a module's source is over the limits, with its length in lines:
+    ``"lines"`` for the module, and each function by its qualified name."""
+    over: dict[str, int] = {}
+    length = len(source.splitlines())
+    if length > MAX_MODULE_LINES:
+        over["lines"] = length
+
+    def visit(node: ast.AST, prefix: str) -> None:
+        for child in ast.iter_child_nodes(node):
+            if not isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef, ast.ClassDef)):
+                visit(child, prefix)
+                continue
+            name = prefix + child.name
+            size = (child.end_lineno or child.lineno) - child.lineno + 1
+            if not isinstance(child, ast.ClassDef) and size > MAX_FUNCTION_LINES:
+                over[name] = size
+            visit(child, name + ".")
+
+    visit(ast.parse(source), "")
+    return over
+
+
+def test_modules_and_functions_are_short() -> None:
+    found = {
+        path.relative_to(PACKAGE).as_posix(): over
+        for path in sorted(PACKAGE.rglob("*.py"))
+        if (over := _oversize(path.read_text(encoding="utf-8")))
+    }
+    new = sorted(
+        f"{path}: {name} ({size} lines)"
+        for path, over in found.items()
+        for name, size in over.items()
+        if name not in OVERSIZE.get(path, set())
+    )
+    gone = sorted(
+        f"{path}: {name}"
+        for path, names in OVERSIZE.items()
+        for name in names
+        if name not in found.get(path, {})
+    )
+    assert not new, (
+        f"over {MAX_MODULE_LINES} lines a module or {MAX_FUNCTION_LINES} a function: {new}"
+    )
+    assert not gone, f"no longer over the limits (remove them from OVERSIZE): {gone}"
+
+
+def test_size_check_counts_modules_functions_and_methods() -> None:
+    def function(name: str, lines: int, indent: str = "") -> str:
+        body = "".join(f"{indent}    x = {i}\n" for i in range(lines - 1))
+        return f"{indent}def {name}():\n{body}"
+
+    short = function("f", MAX_FUNCTION_LINES)
+    assert _oversize(short) == {}
+    assert _oversize(function("f", MAX_FUNCTION_LINES + 1)) == {"f": MAX_FUNCTION_LINES + 1}
+    method = "class C:\n" + function("m", MAX_FUNCTION_LINES + 2, "    ")
+    assert _oversize(method) == {"C.m": MAX_FUNCTION_LINES + 2}
+    nested = "async def outer():\n" + function("inner", MAX_FUNCTION_LINES + 1, "    ")
+    assert set(_oversize(nested)) == {"outer", "outer.inner"}
+    assert _oversize("\n" * MAX_MODULE_LINES) == {}
+    assert _oversize("x = 1\n" * (MAX_MODULE_LINES + 1)) == {"lines": MAX_MODULE_LINES + 1}
 
 
 def test_every_folder_is_a_layer_and_few_modules_are_flat() -> None:
