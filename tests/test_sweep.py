@@ -19,7 +19,7 @@ import numpy as np
 import pytest
 
 from hopperpin import cli
-from hopperpin.analysis.stability import floquet_multipliers
+from hopperpin.analysis.floquet import floquet_multipliers
 from hopperpin.exceptions import (
     ConfigError,
     MissingOptionalDependency,
@@ -630,7 +630,8 @@ def test_multipliers_true_uses_the_gait_module(
     spec = load_sweep_spec(write(tmp_path, text))
     monkeypatch.setitem(sys.modules, "hopperpin.analysis.gait", None)  # as if it were not there
     with pytest.raises(
-        ConfigError, match=r"multipliers = true: the multipliers need hopperpin\.analysis\.gait"
+        ConfigError,
+        match=r"multipliers = true: the multipliers need hopperpin\.analysis\.gait\.gait_stability",
     ):
         run_sweep(spec, workers=0)
     gait = types.ModuleType("hopperpin.analysis.gait")
