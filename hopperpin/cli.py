@@ -978,12 +978,13 @@ def cmd_stability(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise InputError(f"--out {out}: {exc.filename}: {exc.strerror}") from exc
     result = gait_stability(cfg, step=step)
-    if not args.quiet:
+    failed = result.status == "failed"
+    if not args.quiet and not failed:  # a failure is said once, on stderr, below
         print(result.table())
     _write_json(out, result.to_dict())
     if not args.quiet:
         print(f"wrote {out}")
-    if result.status == "failed":
+    if failed:
         _error(f"{cfg.name}: {result.message}")
         return EXIT_RUN_FAILED
     return EXIT_OK

@@ -305,8 +305,11 @@ def test_command_prints_and_writes_the_multipliers(tmp_path, capsys, gait):
 def test_command_exit_codes(tmp_path, capsys):
     out = tmp_path / "s.json"
     assert main(["stability", "--set", "controller.height_control=false", "--out", str(out)]) == 1
-    err = capsys.readouterr().err.strip().splitlines()
+    printed = capsys.readouterr()
+    err = printed.err.strip().splitlines()
     assert len(err) == 1 and "fell or diverged" in err[0]
+    assert (printed.out + printed.err).count("no gait to analyse") == 1  # said once
+    assert printed.out.strip() == f"wrote {out}"
     assert json.loads(out.read_text())["status"] == "failed"
     for argv, word in (
         (["stability", "--step", "-1"], "--step"),
