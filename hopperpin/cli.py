@@ -94,14 +94,6 @@ exit codes:
 """
 
 
-#: One line on each shipped scenario, for ``simulate --help``.
-_SCENARIO_HELP = {
-    "paper": "Section IV of the paper: hopping at a desired speed of 1 m/s",
-    "in_place": "the same controller with a desired speed of 0",
-    "drop": "passive: joints held stiffly, dropped 2 cm onto the ground",
-}
-
-
 def _para(text: str) -> str:
     """``text`` wrapped for a terminal (the help keeps line breaks as written)."""
     return textwrap.fill(" ".join(text.split()), width=79)
@@ -185,7 +177,7 @@ def _attach_negative_values(parser: _Parser, argv: list[str]) -> list[str]:
 
 def build_parser() -> argparse.ArgumentParser:
     """The argument parser of the ``hopperpin`` command."""
-    from .scenarios import SCENARIOS
+    from .scenarios import SCENARIO_DESCRIPTIONS, SCENARIOS
 
     parser = _Parser(
         prog=_PROG,
@@ -216,7 +208,7 @@ def build_parser() -> argparse.ArgumentParser:
         ),
         epilog=(
             "scenarios:\n"
-            + "".join(f"  {name:<9} {_SCENARIO_HELP.get(name, '')}\n" for name in SCENARIOS)
+            + "".join(f"  {name:<10} {SCENARIO_DESCRIPTIONS[name]}\n" for name in SCENARIOS)
             + "\nexamples:\n"
             "  hopperpin simulate --scenario paper --duration 6\n"
             "  hopperpin simulate --config run.toml --out out/run1 --no-animation\n"

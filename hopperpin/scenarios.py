@@ -736,20 +736,26 @@ def _push() -> RunConfig:
     return _world("push", pushes=pushes, duration=12.0)
 
 
-SCENARIOS: dict[str, Callable[[], RunConfig]] = {
-    "paper": _paper,
-    "in_place": _in_place,
-    "drop": _drop,
-    "slope": _slope,
-    "step_up": _step_up,
-    "step_down": _step_down,
-    "rough": _rough,
-    "push": _push,
-}
+#: The shipped scenarios: name, what makes its RunConfig, one line on it.
+_CATALOGUE: tuple[tuple[str, Callable[[], RunConfig], str], ...] = (
+    ("paper", _paper, "Section IV of the paper: hopping at a desired speed of 1 m/s"),
+    ("in_place", _in_place, "the same controller with a desired speed of 0"),
+    ("drop", _drop, "passive: joints held stiffly, dropped 2 cm onto the ground"),
+    ("slope", _slope, "4 degrees up from x = 1 m, at 0.5 m/s, heights from the foothold"),
+    ("step_up", _step_up, "a 4 cm step up at x = 2.5 m, at 1 m/s"),
+    ("step_down", _step_down, "a 4 cm step down at x = 2.5 m, at 1 m/s, heights from the foothold"),
+    ("rough", _rough, "rough ground of +-2 cm from x = 1 m, a knot every 0.2 m, at 1 m/s"),
+    ("push", _push, "three pushes at 1 m/s: forward, backward, down (hops 6, 12, 18)"),
+)
+
+SCENARIOS: dict[str, Callable[[], RunConfig]] = {name: make for name, make, _ in _CATALOGUE}
 """The shipped scenarios, ``paper`` (Section IV, 1 m/s), ``in_place`` (desired speed 0),
 ``drop`` (passive: joints held, dropped 2 cm onto the ground), and the paper's run off the
 flat floor (docs/terrain.md): ``slope`` (4 degrees up at 0.5 m/s), ``step_up`` and
 ``step_down`` (4 cm), ``rough`` (+-2 cm) and ``push`` (three pushes)."""
+
+SCENARIO_DESCRIPTIONS: dict[str, str] = {name: text for name, _, text in _CATALOGUE}
+"""One line on each shipped scenario (``hopperpin simulate --help`` lists them)."""
 
 
 def get_scenario(name: str) -> RunConfig:

@@ -331,6 +331,27 @@ def test_help_explains_commands_and_exit_codes(capsys: pytest.CaptureFixture[str
     assert cli.main([]) == 2
 
 
+def test_simulate_help_describes_every_shipped_scenario(
+    capsys: pytest.CaptureFixture[str],
+) -> None:
+    from hopperpin.scenarios import SCENARIOS
+
+    assert cli.main(["simulate", "--help"]) == 0
+    text = capsys.readouterr().out
+    listing = text.split("\nscenarios:\n", 1)[1].split("\n\n", 1)[0].splitlines()
+    described = {}
+    for line in listing:
+        name, _, description = line.strip().partition(" ")
+        described[name] = description.strip()
+    assert list(described) == list(SCENARIOS)
+    empty = [name for name, description in described.items() if not description]
+    assert empty == [], "no description in simulate --help"
+    from hopperpin.scenarios import SCENARIO_DESCRIPTIONS
+
+    assert described == SCENARIO_DESCRIPTIONS  # the catalogue's lines, each on one line
+    assert max(map(len, listing)) <= 79
+
+
 def test_module_entry_point(tmp_path: Path) -> None:
     import subprocess
     import sys
