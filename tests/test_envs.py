@@ -467,6 +467,40 @@ def test_without_gymnasium_the_import_says_how_to_install_it() -> None:
     assert "pip install 'hopperpin[rl]'" in out.stdout
 
 
+#: Run before ``import hopperpin.envs``: an import system on which ``module`` is not
+#: installed, as a Python without the package would say it.
+_WITHOUT = """
+import sys
+class Missing:
+    def find_spec(self, name, path=None, target=None):
+        if name == {module!r} or name.startswith({module!r} + "."):
+            raise ModuleNotFoundError(f"No module named {{name!r}}", name=name)
+sys.meta_path.insert(0, Missing())
+"""
+
+
+def test_without_gymnasium_the_import_ends_on_one_line_saying_how_to_install_it() -> None:
+    code = _WITHOUT.format(module="gymnasium") + "import hopperpin.envs\n"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 1
+    lines = out.stderr.strip().splitlines()
+    assert lines[-1] == (
+        "hopperpin.exceptions.MissingOptionalDependency: this feature needs the optional "
+        "package 'gymnasium'; install it with: pip install 'hopperpin[rl]'"
+    )
+    assert out.stderr.count("Traceback") == 1 and "ModuleNotFoundError" not in out.stderr
+
+
+def test_a_broken_gymnasium_shows_its_own_import_error() -> None:
+    """Gymnasium installed, a package it needs missing: no hint to install gymnasium again."""
+    code = _WITHOUT.format(module="typing_extensions") + "import hopperpin.envs\n"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 1
+    last = out.stderr.strip().splitlines()[-1]
+    assert last == "ModuleNotFoundError: No module named 'typing_extensions'"
+    assert "pip install" not in out.stderr
+
+
 def test_the_cem_example_improves_on_the_papers_parameters(tmp_path: Path) -> None:
     spec = importlib.util.spec_from_file_location("cem", ROOT / "examples" / "cem_hop_policy.py")
     assert spec is not None and spec.loader is not None

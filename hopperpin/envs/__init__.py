@@ -24,10 +24,13 @@ from __future__ import annotations
 
 try:
     import gymnasium
-except ImportError as exc:  # pragma: no cover - exercised without the extra installed
+except ModuleNotFoundError as exc:
+    if exc.name != "gymnasium":
+        raise  # gymnasium is there, a module it needs is not: that is the error to see
     from ..exceptions import MissingOptionalDependency
 
-    raise MissingOptionalDependency("gymnasium", "rl") from exc
+    # The hint alone, as the last line of one traceback: its cause says nothing more.
+    raise MissingOptionalDependency("gymnasium", "rl") from None
 
 from .hop import HopBatch, HopperPinHopEnv
 from .joint import HopperPinEnv, JointBatch
