@@ -49,6 +49,41 @@ def test_gymnasium_check_env_passes(env_id: str) -> None:
     env.close()
 
 
+#: What Gymnasium's checker says of Hopper-v5's observation space too: it is unbounded.
+_UNBOUNDED = ("minimum value is -infinity", "maximum value is infinity")
+
+
+@pytest.mark.parametrize("env_id", ["HopperPin-v0", "HopperPinHop-v0"])
+def test_spaces_have_the_dtypes_of_gymnasiums_mujoco_environments(env_id: str) -> None:
+    """float32 actions (Stable-Baselines3's checker warns on others), float64 observations,
+    as Hopper-v5's; Gymnasium's checker says nothing but that the observations are
+    unbounded."""
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(env_id)
+    assert env.action_space.dtype == np.float32
+    assert env.observation_space.dtype == np.float64
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, skip_render_check=True)
+    said = [str(w.message) for w in caught]
+    assert [m for m in said if not any(u in m for u in _UNBOUNDED)] == []
+    obs, _ = env.reset(seed=0)
+    assert obs.dtype == np.float64
+    action = env.action_space.sample()
+    assert action.dtype == np.float32
+    obs, *_ = env.step(action)
+    assert obs.dtype == np.float64
+    envs = gym.make_vec(env_id, num_envs=2)
+    assert envs.single_action_space.dtype == envs.action_space.dtype == np.float32
+    assert envs.single_observation_space.dtype == envs.observation_space.dtype == np.float64
+    obs, _ = envs.reset(seed=0)
+    obs, *_ = envs.step(envs.action_space.sample())
+    assert obs.dtype == np.float64
+    env.close()
+    envs.close()
+
+
 def test_registration() -> None:
     assert gym.spec("HopperPin-v0").max_episode_steps == 1000
     assert gym.spec("HopperPinHop-v0").max_episode_steps == 50

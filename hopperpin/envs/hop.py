@@ -148,7 +148,9 @@ class HopBatch:
         self._params: list[ControllerParams] = [base] * n
         size = 11 if self.exclude_x else 12
         self.observation_space = spaces.Box(-np.inf, np.inf, (size,), np.float64)
-        self.action_space = spaces.Box(-1.0, 1.0, (len(self.ranges),), np.float64)
+        # float32 actions as Gymnasium's MuJoCo environments have them; the parameters
+        # they set, and the dynamics, are float64.
+        self.action_space = spaces.Box(-1.0, 1.0, (len(self.ranges),), np.float32)
         self.recorders: list[EpisodeRecorder | None] = [None] * n
 
     def _ranges(self, ranges: Any) -> dict[str, float]:
@@ -359,7 +361,7 @@ class HopperPinHopEnv(EpisodeReplay, gym.Env):
     """The paper's hopping controller, a hop per step: Gymnasium's ``HopperPinHop-v0``.
 
     Spaces:
-        * action: ``Box(-1, 1, (k,), float64)``, k = 3 by default: the desired speed
+        * action: ``Box(-1, 1, (k,), float32)``, k = 3 by default: the desired speed
           xdot_d in [0, 2] m/s, the foot-placement gain k_xdot in [0, 0.16] s and the
           decompression stiffness K_s2 in [4000, 12000] N/m for the next hop, each the
           configuration's value plus the action times its half-range
@@ -419,7 +421,7 @@ class HopperPinHopEnv(EpisodeReplay, gym.Env):
     def nominal_action(self) -> np.ndarray:
         """The action of the configuration's own controller, zeros (the paper's fixed
         parameters for ``config="paper"``)."""
-        return np.zeros(self.action_space.shape)
+        return np.zeros(self.action_space.shape, dtype=self.action_space.dtype)
 
     def params_from_action(self, action: Any) -> ControllerParams:
         """The controller parameters an action sets (see :meth:`HopBatch.params_from_action`)."""
