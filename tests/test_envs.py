@@ -274,6 +274,26 @@ def test_a_fall_ends_the_episode_where_the_simulator_says(paper_run) -> None:
     assert (steps - 1) * env.unwrapped.dt < direct.t[-1] <= steps * env.unwrapped.dt
 
 
+def test_uniform_random_actions_diverge_within_a_few_steps() -> None:
+    """As the README and docs/envs.md say: no actuator limits but the torque bounds, so a
+    random torque spins the light foot until the engine stops the run (of 200 seeded
+    episodes, 155 in the first step, all within 4)."""
+    env = gym.make("HopperPin-v0")
+    lengths, statuses = [], set()
+    for seed in range(200):
+        env.reset(seed=seed)
+        env.action_space.seed(seed)
+        steps, ended = 0, False
+        while not ended and steps < 10:
+            _, _, terminated, truncated, info = env.step(env.action_space.sample())
+            steps, ended = steps + 1, terminated or truncated
+        lengths.append(steps)
+        statuses.add(info["status"])
+    assert statuses == {"diverged"}
+    assert max(lengths) <= 4 and lengths.count(1) > 150, sorted(lengths)
+    env.close()
+
+
 def test_unhealthy_without_termination_goes_on() -> None:
     env = gym.make(
         "HopperPin-v0",
