@@ -42,8 +42,9 @@ $(DOCS_STAMP): pyproject.toml $(STAMP)
 	$(call install_extra,docs)
 	touch $(DOCS_STAMP)
 
-# The API reference comes from the docstrings; -n -W: a broken docstring, cross-reference
-# or link fails the build.
+# The API reference comes from the docstrings, the notebooks' pages from running them (their
+# outputs cached in docs/.jupyter_cache, run again when their code changes); -n -W: a broken
+# docstring, cross-reference, link or notebook cell fails the build.
 docs: $(DOCS_STAMP)
 	rm -rf docs/_build
 	$(BIN)/sphinx-build -n -W --keep-going -q -b html docs docs/_build/html
@@ -57,4 +58,4 @@ lab: $(LAB_STAMP)
 	$(BIN)/jupyter lab notebooks
 
 clean:
-	rm -rf $(VENV) out .pytest_cache .ruff_cache
+	rm -rf $(VENV) out .pytest_cache .ruff_cache docs/_build docs/.jupyter_cache docs/notebooks
