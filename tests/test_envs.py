@@ -49,6 +49,41 @@ def test_gymnasium_check_env_passes(env_id: str) -> None:
     env.close()
 
 
+#: What Gymnasium's checker says of Hopper-v5's observation space too: it is unbounded.
+_UNBOUNDED = ("minimum value is -infinity", "maximum value is infinity")
+
+
+@pytest.mark.parametrize("env_id", ["HopperPin-v0", "HopperPinHop-v0"])
+def test_spaces_have_the_dtypes_of_gymnasiums_mujoco_environments(env_id: str) -> None:
+    """float32 actions (Stable-Baselines3's checker warns on others), float64 observations,
+    as Hopper-v5's; Gymnasium's checker says nothing but that the observations are
+    unbounded."""
+    from gymnasium.utils.env_checker import check_env
+
+    env = gym.make(env_id)
+    assert env.action_space.dtype == np.float32
+    assert env.observation_space.dtype == np.float64
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always")
+        check_env(env.unwrapped, skip_render_check=True)
+    said = [str(w.message) for w in caught]
+    assert [m for m in said if not any(u in m for u in _UNBOUNDED)] == []
+    obs, _ = env.reset(seed=0)
+    assert obs.dtype == np.float64
+    action = env.action_space.sample()
+    assert action.dtype == np.float32
+    obs, *_ = env.step(action)
+    assert obs.dtype == np.float64
+    envs = gym.make_vec(env_id, num_envs=2)
+    assert envs.single_action_space.dtype == envs.action_space.dtype == np.float32
+    assert envs.single_observation_space.dtype == envs.observation_space.dtype == np.float64
+    obs, _ = envs.reset(seed=0)
+    obs, *_ = envs.step(envs.action_space.sample())
+    assert obs.dtype == np.float64
+    env.close()
+    envs.close()
+
+
 def test_registration() -> None:
     assert gym.spec("HopperPin-v0").max_episode_steps == 1000
     assert gym.spec("HopperPinHop-v0").max_episode_steps == 50
@@ -237,6 +272,26 @@ def test_a_fall_ends_the_episode_where_the_simulator_says(paper_run) -> None:
     assert info["status"] == "fell" and info["reward_survive"] == 0.0
     assert info["t"] == direct.t[-1]
     assert (steps - 1) * env.unwrapped.dt < direct.t[-1] <= steps * env.unwrapped.dt
+
+
+def test_uniform_random_actions_diverge_within_a_few_steps() -> None:
+    """As the README and docs/envs.md say: no actuator limits but the torque bounds, so a
+    random torque spins the light foot until the engine stops the run (of 200 seeded
+    episodes, 155 in the first step, all within 4)."""
+    env = gym.make("HopperPin-v0")
+    lengths, statuses = [], set()
+    for seed in range(200):
+        env.reset(seed=seed)
+        env.action_space.seed(seed)
+        steps, ended = 0, False
+        while not ended and steps < 10:
+            _, _, terminated, truncated, info = env.step(env.action_space.sample())
+            steps, ended = steps + 1, terminated or truncated
+        lengths.append(steps)
+        statuses.add(info["status"])
+    assert statuses == {"diverged"}
+    assert max(lengths) <= 4 and lengths.count(1) > 150, sorted(lengths)
+    env.close()
 
 
 def test_unhealthy_without_termination_goes_on() -> None:
@@ -465,6 +520,40 @@ def test_without_gymnasium_the_import_says_how_to_install_it() -> None:
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True)
     assert out.stdout.startswith("MissingOptionalDependency")
     assert "pip install 'hopperpin[rl]'" in out.stdout
+
+
+#: Run before ``import hopperpin.envs``: an import system on which ``module`` is not
+#: installed, as a Python without the package would say it.
+_WITHOUT = """
+import sys
+class Missing:
+    def find_spec(self, name, path=None, target=None):
+        if name == {module!r} or name.startswith({module!r} + "."):
+            raise ModuleNotFoundError(f"No module named {{name!r}}", name=name)
+sys.meta_path.insert(0, Missing())
+"""
+
+
+def test_without_gymnasium_the_import_ends_on_one_line_saying_how_to_install_it() -> None:
+    code = _WITHOUT.format(module="gymnasium") + "import hopperpin.envs\n"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 1
+    lines = out.stderr.strip().splitlines()
+    assert lines[-1] == (
+        "hopperpin.exceptions.MissingOptionalDependency: this feature needs the optional "
+        "package 'gymnasium'; install it with: pip install 'hopperpin[rl]'"
+    )
+    assert out.stderr.count("Traceback") == 1 and "ModuleNotFoundError" not in out.stderr
+
+
+def test_a_broken_gymnasium_shows_its_own_import_error() -> None:
+    """Gymnasium installed, a package it needs missing: no hint to install gymnasium again."""
+    code = _WITHOUT.format(module="typing_extensions") + "import hopperpin.envs\n"
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert out.returncode == 1
+    last = out.stderr.strip().splitlines()[-1]
+    assert last == "ModuleNotFoundError: No module named 'typing_extensions'"
+    assert "pip install" not in out.stderr
 
 
 def test_the_cem_example_improves_on_the_papers_parameters(tmp_path: Path) -> None:
