@@ -241,3 +241,42 @@ def _assert_same_state(a, b) -> None:
     for name in ("t", "q", "v", "a", "ground"):
         np.testing.assert_array_equal(getattr(a, name), getattr(b, name), err_msg=name)
     _assert_same_memory(a.controller, b.controller)
+
+
+def test_the_return_map_and_the_environments_run_on_either_engine(hopper: HopperModel) -> None:
+    """One evaluation of the apex return map and 30 steps of the joint-level and the
+    hop-level environments under the same actions: the two engines equal bit for bit."""
+    import gymnasium as gym
+
+    import hopperpin.envs  # noqa: F401  (registers the environments)
+    from hopperpin.analysis.apex_map import ApexMap, settle
+
+    cfg = get_scenario("paper")
+    apexes = {e: settle(cfg, hopper, 1.5, engine=e) for e in ("compiled", "reference")}
+    assert len(apexes["compiled"]) >= 2
+    for a, b in zip(apexes["compiled"], apexes["reference"], strict=True):
+        _assert_same_state(a, b)
+    maps = {e: ApexMap(cfg, hopper, apexes[e][-1], engine=e) for e in apexes}
+    x = maps["compiled"].reduce(apexes["compiled"][-1])
+    np.testing.assert_array_equal(
+        maps["compiled"](x[None, :] * 1.001), maps["reference"](x[None, :] * 1.001)
+    )
+    for env_id, steps in (("HopperPin-v0", 30), ("HopperPinHop-v0", 3)):
+        envs = {e: gym.make(env_id, engine=e) for e in ("compiled", "reference")}
+        space = envs["compiled"].action_space
+        space.seed(3)
+        actions = [space.sample() * 0.05 for _ in range(steps)]
+        traces = {}
+        for e, env in envs.items():
+            obs, _ = env.reset(seed=7)
+            trace = [obs]
+            for action in actions:
+                obs, reward, terminated, truncated, _ = env.step(action)
+                trace.append(np.append(obs, [reward, terminated, truncated]))
+                if terminated or truncated:
+                    break
+            traces[e] = trace
+            env.close()
+        assert len(traces["compiled"]) == len(traces["reference"]) > 1, env_id
+        for a, b in zip(traces["compiled"], traces["reference"], strict=True):
+            np.testing.assert_array_equal(a, b, err_msg=env_id)

@@ -3,7 +3,7 @@ starts from (:func:`settle`, :func:`return_map`).
 
 The map F takes the state on the section
 (:data:`~hopperpin.analysis.apex_state.STATE_COORDINATES`) to the state at the next apex.
-It is batch-capable: a stack of m states runs as one ``CompiledBatch`` of m hoppers, each
+It is batch-capable: a stack of m states runs as one engine batch of m hoppers, each
 stopped at its next apex. What the state leaves out is taken from a template apex.
 
 The map's noise. Each evaluation restarts the physics step and the controller's tick at
@@ -26,8 +26,8 @@ import numpy as np
 from hopperpin.analysis.apex_state import STATE_COORDINATES
 from hopperpin.analysis.stability import ReturnMap
 from hopperpin.control.hopping import MEMORY_POSITIONS, MEMORY_TIMES
-from hopperpin.engine.compiled import CompiledBatch
 from hopperpin.engine.recording import HopperState
+from hopperpin.engine.reference_batch import check_engine, open_engine
 from hopperpin.exceptions import ParameterError
 from hopperpin.robot.chain import Chain
 from hopperpin.robot.model import HopperModel
@@ -57,6 +57,7 @@ class ApexMap:
             state leaves out (see the module docstring).
         max_hop_time: See above [s].
         num_threads: Engine threads; ``None``: one per core.
+        engine: ``"compiled"`` or ``"reference"`` (the readable one, for the twin tests).
     """
 
     def __init__(
@@ -67,8 +68,10 @@ class ApexMap:
         *,
         max_hop_time: float = MAX_HOP_TIME,
         num_threads: int | None = None,
+        engine: str = "compiled",
     ) -> None:
         _check_hopping(cfg)
+        self.engine = check_engine(engine)
         if not (isinstance(max_hop_time, (int, float)) and max_hop_time > 0):
             raise ParameterError(
                 f"max_hop_time must be a positive time [s], got {max_hop_time!r}",
@@ -169,7 +172,7 @@ class ApexMap:
         starts = [self.state(p, t, x_position) for p in pts]
         if tick_phase > 0.0:
             starts = self._advanced(starts, float(tick_phase))
-        batch = CompiledBatch(self.hopper, sim)
+        batch = open_engine(self.engine, self.hopper, sim)
         for s in starts:
             index = batch.add(self.cfg.build_controller(self.hopper), self.cfg.ground)
             batch.set_state(index, s)
@@ -186,7 +189,7 @@ class ApexMap:
     def _advanced(self, states: list[HopperState], h: float) -> list[HopperState]:
         """Each state advanced by one step of length h (controller called at its start)."""
         sim = replace(self.cfg.sim, dt=h, control_period=h, duration=h)
-        batch = CompiledBatch(self.hopper, sim)
+        batch = open_engine(self.engine, self.hopper, sim)
         for s in states:
             index = batch.add(self.cfg.build_controller(self.hopper), self.cfg.ground)
             batch.set_state(index, s)
@@ -277,9 +280,11 @@ def _check_hopping(cfg: Any) -> None:
         )
 
 
-def settle(cfg: RunConfig, hopper: HopperModel, duration: float | None = None) -> list[HopperState]:
+def settle(
+    cfg: RunConfig, hopper: HopperModel, duration: float | None = None, engine: str = "compiled"
+) -> list[HopperState]:
     """The apexes of a run of ``cfg`` from its initial state for ``duration`` (default
-    ``sim.duration``) seconds.
+    ``sim.duration``) seconds, on the named engine.
 
     Returns:
         The apexes, in order; empty if the run fell or diverged.
@@ -295,7 +300,7 @@ def settle(cfg: RunConfig, hopper: HopperModel, duration: float | None = None) -
             field="duration",
             value=duration,
         )
-    batch = CompiledBatch(hopper, cfg.sim)
+    batch = open_engine(engine, hopper, cfg.sim)
     batch.add(cfg.build_controller(hopper), cfg.ground)
     batch.reset(0, np.array(cfg.initial.q), np.array(cfg.initial.v))
     ((stop, _, _),) = batch.run(None, steps=round(duration / cfg.sim.dt))

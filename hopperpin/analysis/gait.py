@@ -50,6 +50,7 @@ def gait_stability(
     settle_time: float | None = None,
     max_iterations: int = 10,
     num_threads: int | None = None,
+    engine: str = "compiled",
 ) -> GaitStability:
     """The periodic gait of ``cfg`` at the apex of the hip and its Floquet multipliers.
 
@@ -74,6 +75,7 @@ def gait_stability(
         settle_time: Length of the first run [s].
         max_iterations: Newton iterations allowed.
         num_threads: Engine threads; ``None``: one per core.
+        engine: ``"compiled"`` or ``"reference"`` (slow; equal bit for bit).
 
     Raises:
         ParameterError: A bad argument, or not a hopping controller.
@@ -82,7 +84,7 @@ def gait_stability(
     _check_hopping(cfg)
     _check_positive(step=step, tolerance=tolerance)
     hopper = hopper or cfg.load_model()
-    apexes = settle(cfg, hopper, settle_time)
+    apexes = settle(cfg, hopper, settle_time, engine)
     if len(apexes) < 2:
         return _failure(
             cfg,
@@ -90,7 +92,7 @@ def gait_stability(
             f"{settle_time or cfg.sim.duration:g} s: no gait to analyse",
             wall0,
         )
-    apex_map = ApexMap(cfg, hopper, apexes[-1], num_threads=num_threads)
+    apex_map = ApexMap(cfg, hopper, apexes[-1], num_threads=num_threads, engine=engine)
     s = apex_map.scales
     start = 0.5 * (apex_map.reduce(apexes[-1]) + apex_map.reduce(apexes[-2]))
     samples = apex_map.phase_samples(start, noise_phases)

@@ -34,7 +34,8 @@ import numpy as np
 from gymnasium import spaces
 
 from hopperpin.control.hopping import HoppingController
-from hopperpin.engine.compiled import CompiledBatch, default_num_threads
+from hopperpin.engine.compiled import default_num_threads
+from hopperpin.engine.reference_batch import open_engine
 from hopperpin.envs import options
 from hopperpin.envs.options import refuse
 from hopperpin.envs.render import EpisodeRecorder, FrameRenderer, LiveView
@@ -86,6 +87,8 @@ class HopBatch:
         max_hop_duration: A hop that reaches no apex in this time ends the episode
             (status ``"stalled"``) [s].
         num_threads: Engine threads; ``None``: one per core, at most N.
+        engine: ``"compiled"`` (the default) or ``"reference"``, the readable engine
+            (slow; equal bit for bit).
     """
 
     def __init__(
@@ -102,6 +105,7 @@ class HopBatch:
         exclude_current_positions_from_observation: bool = True,
         max_hop_duration: float = MAX_HOP_DURATION,
         num_threads: int | None = None,
+        engine: str = "compiled",
     ) -> None:
         n = self.num_envs = options.positive_int("num_envs", num_envs)
         cfg = self.config = options.resolve_config(config)
@@ -135,7 +139,7 @@ class HopBatch:
             else options.positive_int("num_threads", num_threads)
         )
         self.hopper = cfg.load_model()
-        self.batch = CompiledBatch(self.hopper, cfg.sim)
+        self.batch = open_engine(options.engine(engine), self.hopper, cfg.sim)
         for _ in range(n):
             self.batch.add(
                 HoppingController(self.hopper, base, cfg.flight_plan), cfg.ground, cfg.pushes

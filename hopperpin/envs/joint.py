@@ -26,7 +26,8 @@ import numpy as np
 from gymnasium import spaces
 
 from hopperpin.control.passive import HeldTorque
-from hopperpin.engine.compiled import CompiledBatch, default_num_threads
+from hopperpin.engine.compiled import default_num_threads
+from hopperpin.engine.reference_batch import open_engine
 from hopperpin.envs import options
 from hopperpin.envs.options import refuse
 from hopperpin.envs.render import EpisodeRecorder, FrameRenderer, LiveView
@@ -99,6 +100,8 @@ class JointBatch:
         exclude_current_positions_from_observation: Leave the ankle's x out of the
             observation.
         num_threads: Engine threads; ``None``: one per core, at most N.
+        engine: ``"compiled"`` (the default) or ``"reference"``, the readable engine
+            (slow; equal bit for bit).
     """
 
     def __init__(
@@ -116,6 +119,7 @@ class JointBatch:
         reset_noise_scale: float = 5.0e-3,
         exclude_current_positions_from_observation: bool = True,
         num_threads: int | None = None,
+        engine: str = "compiled",
     ) -> None:
         n = self.num_envs = options.positive_int("num_envs", num_envs)
         cfg = self.config = options.resolve_config(config)
@@ -179,7 +183,7 @@ class JointBatch:
         self.hopper = cfg.load_model()
         self.torque_limit = torque_limits(self.hopper)
         self.chain = Chain(self.hopper)
-        self.batch = CompiledBatch(self.hopper, sim)
+        self.batch = open_engine(options.engine(engine), self.hopper, sim)
         for _ in range(n):
             self.batch.add(HeldTorque(), cfg.ground, cfg.pushes)
         self.init_q = np.array(cfg.initial.q)

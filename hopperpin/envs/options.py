@@ -15,6 +15,7 @@ import numbers
 import os
 from typing import Any
 
+from hopperpin.engine.reference_batch import ENGINES
 from hopperpin.exceptions import ParameterError, format_value, type_name
 from hopperpin.run.config import load_config
 from hopperpin.run.scenarios import SCENARIOS, RunConfig, get_scenario
@@ -122,3 +123,10 @@ def autoreset_mode(value: Any) -> str:
     if isinstance(text, str) and text in AUTORESET_MODES:
         return text
     raise refuse("autoreset_mode", value, "must be one of " + ", ".join(AUTORESET_MODES))
+
+
+def engine(value: Any) -> str:
+    """The ``engine`` keyword: ``"compiled"`` or ``"reference"``."""
+    if value not in ENGINES:
+        raise refuse("engine", value, f"must be one of {', '.join(ENGINES)}")
+    return str(value)
