@@ -59,6 +59,7 @@ find_package(nanobind CONFIG REQUIRED)
 nanobind_add_module(
   _engine NB_STATIC
   src/engine/bindings.cpp src/engine/engine.cpp src/engine/integrators.cpp
+  src/engine/bindings_contact.cpp
   src/control/hopping.cpp src/robot/robot.cpp)
 # Sources include one another by their layer folder: #include "world/contact.hpp".
 target_include_directories(_engine PRIVATE src)

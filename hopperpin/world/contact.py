@@ -26,6 +26,18 @@ the previous step:
    ground relaxes by eq. (5) with that force held over the step, solved
    exactly. In flight ``f_cz = 0`` and this is the free relaxation.
 
+What derives from the law lives here too, beside it:
+
+* its linearisation (:meth:`GroundContact.linearisation`): how a pressing point's
+  forces change with its motion on the branch it is in, which the linearly implicit
+  scheme applies (:func:`hopperpin.engine.integrators.linearly_implicit_update`);
+* its exact derivatives (:meth:`GroundContact.jacobian`): the Jacobian of one point's
+  update, its forces and its new ground state, with respect to the point's position and
+  velocity, the ground state before the step and the ground's parameters, in closed form
+  on each branch (docs/contact.md gives the formulas);
+* the ground's stored energy (:func:`stored_energy`), the one the derived channel
+  ``ground_energy`` and both engines' energy checks use.
+
 Symbols in this module's code are the paper's.
 """
 
@@ -68,6 +80,57 @@ class ContactPoint:
     ground_x: float
     ground_z: float
     mode: ContactMode
+
+
+#: The law's outputs at one point over one step: the rows of :class:`ContactJacobian`.
+JACOBIAN_OUTPUTS: tuple[str, ...] = ("f_cx", "f_cz", "x_g", "z_g")
+#: What they depend on, its columns: the point's position along the ground's tangent and
+#: normal (``x_H``, ``z_H``) and its velocity, the ground state before the step, and the
+#: ground's parameters (:class:`~hopperpin.params.GroundParams`).
+JACOBIAN_INPUTS: tuple[str, ...] = (
+    "x_H", "z_H", "xd_H", "zd_H", "x_g", "z_g", "K_n", "D_n", "K_t", "D_t", "mu"
+)  # fmt: skip
+_Z_H, _XD_H, _ZD_H, _X_G, _Z_G, _K_N, _D_N, _K_T, _D_T, _MU = range(1, 11)
+
+
+@dataclass(frozen=True)
+class ForceLinearisation:
+    """How a point's forces along its tangent and normal change with its motion over a
+    step, on one branch of the law: the partial derivatives of :meth:`GroundContact.evaluate`
+    that the linearly implicit scheme applies.
+
+    On every branch f_n depends on the point's height and normal velocity alone, and f_t
+    either on its tangential velocity (stick) or on f_n (slip), never on both.
+
+    Attributes:
+        normal_position: df_n/dz_H, -K_n while pressing [N/m].
+        normal_velocity: df_n/dzd_H, -D_n while pressing [N s/m].
+        tangential_velocity: df_t/dxd_H, -(K_t h + D_t) while sticking: the damper, and the
+            spring the point carries along over the step [N s/m]; 0 otherwise.
+        tangential_per_normal: df_t/df_n, +-mu while slipping (the sign of f_t): the force
+            stays on the Coulomb bound; 0 otherwise.
+    """
+
+    normal_position: float
+    normal_velocity: float
+    tangential_velocity: float
+    tangential_per_normal: float
+
+
+@dataclass(frozen=True)
+class ContactJacobian:
+    """One point's update by :meth:`GroundContact.evaluate` and its exact derivatives.
+
+    Attributes:
+        values: ``(f_cx, f_cz, x_g, z_g)`` as :meth:`GroundContact.evaluate` returns them.
+        mode: The branch they were computed on.
+        matrix: Shape (4, 11): d values / d inputs, rows :data:`JACOBIAN_OUTPUTS`, columns
+            :data:`JACOBIAN_INPUTS`.
+    """
+
+    values: tuple[float, float, float, float]
+    mode: ContactMode
+    matrix: np.ndarray
 
 
 def _relaxation(params: GroundParams, h: float) -> tuple[float, float]:
@@ -190,22 +253,169 @@ class GroundContact:
         mode = ContactMode.SLIP if f_cz > 0.0 else ContactMode.FREE
         return f_cx, x_rest + (x_g - x_rest) * relax_x, mode
 
+    def linearisation(self, mode: int, f_t: float, h: float | None = None) -> ForceLinearisation:
+        """The partial derivatives of a point's forces on the branch ``mode``, over a step h.
+
+        Args:
+            mode: The branch, a ContactMode value.
+            f_t: The point's tangential force; its sign is the slip's direction.
+            h: The step [s]; ``None`` for ``dt``.
+
+        Raises:
+            ValueError: ``mode`` is no ContactMode.
+        """
+        mode = ContactMode(mode)
+        if mode is ContactMode.FREE:
+            return ForceLinearisation(0.0, 0.0, 0.0, 0.0)
+        h = self.dt if h is None else h
+        p = self.params
+        K_n, D_n = p.normal_stiffness, p.normal_damping
+        if mode is ContactMode.STICK:
+            return ForceLinearisation(
+                -K_n, -D_n, -(p.tangential_stiffness * h + p.tangential_damping), 0.0
+            )
+        sign = 1.0 if f_t > 0.0 else -1.0
+        return ForceLinearisation(-K_n, -D_n, 0.0, sign * p.friction_coefficient)
+
+    def jacobian(
+        self, z_H: float, xd_H: float, zd_H: float, x_g: float, z_g: float, h: float | None = None
+    ) -> ContactJacobian:
+        """:meth:`evaluate` and its exact derivatives, in closed form on the branch it takes.
+
+        The branches are those of :meth:`evaluate`, selected by the same comparisons, so the
+        values are its own, bit for bit. Inside a branch the law is smooth and this is its
+        derivative. At a switch it is the one-sided derivative of the branch whose
+        inequality holds with equality there:
+
+        * touchdown, ``z_H = z_free``: the touching branch (the ground follows the point),
+          i.e. the derivative from below;
+        * the normal force reaching zero, ``-K_n z_H - D_n zd_H = 0``: the pressing branch
+          (f_cz = -K_n z_H - D_n zd_H), from the side where it pushes; the mode reported
+          there is FREE, and f_cx is the slip formula's with its zero bound;
+        * stick to slip, ``|f_stick| = mu f_cz``: the sticking branch, from inside the
+          friction cone;
+        * the slip's direction, ``f_stick = 0``: the negative one.
+
+        The force jumps at a touchdown onto a displaced ground or with the point moving
+        (the damper acts at once), so no two-sided derivative exists there; at the others
+        the force is continuous and its two one-sided derivatives differ.
+
+        Args:
+            z_H, xd_H, zd_H, x_g, z_g, h: As for :meth:`evaluate`.
+
+        Returns:
+            The values, the branch and the 4 x 11 Jacobian (:class:`ContactJacobian`).
+        """
+        h = self.dt if h is None else h
+        p = self.params
+        K_n, D_n = p.normal_stiffness, p.normal_damping
+        relax_z, relax_x = self.relaxation(h)
+        d = [[0.0] * len(JACOBIAN_INPUTS) for _ in JACOBIAN_OUTPUTS]
+        df_z, dz_g = d[1], d[3]
+        # Normal, eqs. (1) and (2).
+        z_free = z_g * relax_z
+        if z_H <= z_free:
+            z_g = z_H
+            dz_g[_Z_H] = 1.0
+            f_cz = -K_n * z_g - D_n * zd_H
+            if f_cz < 0.0:
+                f_cz = 0.0
+            else:
+                df_z[_Z_H], df_z[_ZD_H] = -K_n, -D_n
+                df_z[_K_N], df_z[_D_N] = -z_H, -zd_H
+        else:
+            # z_free = z_g exp(-h K_n / D_n).
+            z_g = z_free
+            f_cz = 0.0
+            dz_g[_Z_G] = relax_z
+            dz_g[_K_N] = -(h / D_n) * z_free
+            dz_g[_D_N] = (h * K_n / (D_n * D_n)) * z_free
+        f_cx, x_g_new, mode = self._tangential(f_cz, xd_H, x_g, h, h, relax_x)
+        self._tangential_jacobian(f_cz, f_cx, mode, xd_H, x_g, h, relax_x, d)
+        return ContactJacobian((f_cx, f_cz, x_g_new, z_g), ContactMode(mode), np.array(d))
+
+    def _tangential_jacobian(
+        self,
+        f_cz: float,
+        f_cx: float,
+        mode: int,
+        xd_H: float,
+        x_g: float,
+        h: float,
+        relax_x: float,
+        d: list[list[float]],
+    ) -> None:
+        """Rows f_cx and x_g of :meth:`jacobian`, from row f_cz, on the branch ``mode``."""
+        p = self.params
+        K_t, D_t = p.tangential_stiffness, p.tangential_damping
+        df_x, df_z, dx_g = d[0], d[1], d[2]
+        if mode == ContactMode.STICK:
+            # f_cx = -K_t (x_g + h xd_H) - D_t xd_H, x_g' = x_g + h xd_H.
+            df_x[_XD_H] = self.linearisation(mode, f_cx, h).tangential_velocity
+            df_x[_X_G] = -K_t
+            df_x[_K_T] = -(x_g + h * xd_H)
+            df_x[_D_T] = -xd_H
+            dx_g[_X_G] = 1.0
+            dx_g[_XD_H] = h
+            return
+        # f_cx = s mu f_cz, s the sign of f_stick; x_g' = x_rest + (x_g - x_rest) a with
+        # x_rest = -f_cx / K_t and a = exp(-h K_t / D_t). In flight f_cz = 0 and its
+        # derivatives are zero.
+        mu = p.friction_coefficient
+        f_stick = -K_t * (x_g + h * xd_H) - D_t * xd_H
+        sign = 1.0 if f_stick > 0.0 else -1.0
+        ratio = sign * mu
+        carried = -(1.0 - relax_x) / K_t  # dx_g'/df_cx
+        for k in (_Z_H, _ZD_H, _K_N, _D_N):
+            df_x[k] = ratio * df_z[k]
+            dx_g[k] = carried * df_x[k]
+        df_x[_MU] = sign * f_cz
+        dx_g[_MU] = carried * df_x[_MU]
+        x_rest = -f_cx / K_t
+        relaxing = (x_g - x_rest) * relax_x
+        dx_g[_X_G] = relax_x
+        dx_g[_K_T] = (-x_rest / K_t) * (1.0 - relax_x) - (h / D_t) * relaxing
+        dx_g[_D_T] = (h * K_t / (D_t * D_t)) * relaxing
+
     def point(self, z_H: float, xd_H: float, zd_H: float, x_g: float, z_g: float) -> ContactPoint:
         """:meth:`evaluate`, returned as a :class:`ContactPoint`."""
         f_cx, f_cz, x_g, z_g, mode = self.evaluate(z_H, xd_H, zd_H, x_g, z_g)
         return ContactPoint(f_cx, f_cz, x_g, z_g, ContactMode(mode))
 
     def stored_energy(self, ground: np.ndarray) -> float:
-        """Elastic energy in the ground springs, sum of K x_g^2/2 + K z_g^2/2 [J].
+        """:func:`stored_energy` of all the points in ``ground`` together [J].
 
         Args:
             ground: Ground displacements, shape (..., 2) with columns (x_g, z_g).
         """
-        g = np.asarray(ground, dtype=float)
-        return float(
-            0.5 * self.params.tangential_stiffness * np.sum(g[..., 0] ** 2)
-            + 0.5 * self.params.normal_stiffness * np.sum(g[..., 1] ** 2)
-        )
+        points = np.reshape(np.asarray(ground, dtype=float), (-1, 2))
+        return float(stored_energy(self.params, points))
+
+
+def stored_energy(params: GroundParams, ground: np.ndarray | list[float]) -> np.ndarray:
+    """Elastic energy in the ground springs under the points, the sum over them of
+    ``K_t x_g^2 / 2 + K_n z_g^2 / 2`` [J]: the potential whose negative gradient is the
+    elastic part of the law's force, ``(-K_t x_g, -K_n z_g)`` at the ground state after
+    the step.
+
+    The derived channel ``ground_energy`` and both engines' energy checks use it (the
+    compiled engine its twin, ``stored_energy`` of ``src/world/contact.hpp``).
+
+    Args:
+        params: The ground.
+        ground: Ground displacements, shape (..., points, 2), the last axis (x_g, z_g);
+            or a hopper's flat ``[x_g heel, z_g heel, x_g toe, z_g toe]``.
+
+    Returns:
+        The energy, shape (...).
+    """
+    g = np.asarray(ground, dtype=float)
+    if g.ndim == 1:
+        g = g.reshape(-1, 2)
+    return 0.5 * (
+        params.tangential_stiffness * (g[..., 0] * g[..., 0]).sum(axis=-1)
+        + params.normal_stiffness * (g[..., 1] * g[..., 1]).sum(axis=-1)
+    )
 
 
 def static_penetration(load: float, params: GroundParams) -> float:

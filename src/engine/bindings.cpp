@@ -17,6 +17,7 @@
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/config.hpp>
 
+#include "engine/bindings_contact.hpp"
 #include "engine/engine.hpp"
 
 namespace nb = nanobind;
@@ -625,6 +626,7 @@ NB_MODULE(_engine, m) {
   m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
   m.def("time_aba", &time_aba, nb::arg("robot"), nb::arg("q"), nb::arg("v"), nb::arg("tau"),
         nb::arg("n"));
+  bind_contact(m);
   nb::class_<RunHandle>(m, "RunHandle")
       .def("wait", &RunHandle::wait, nb::arg("timeout"))
       .def("interrupt", &RunHandle::interrupt)
