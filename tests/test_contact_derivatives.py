@@ -340,3 +340,11 @@ def test_stored_energy_flat_and_by_point_and_per_sample() -> None:
     assert per_sample[0] == stored_energy(GROUND, g)
     assert per_sample[1] == pytest.approx(4.0 * expected, rel=1e-14)
     assert per_sample[2] == 0.0
+
+
+def test_the_ground_energy_channel_is_the_stored_energy(hopper) -> None:
+    from hopperpin import get_scenario
+
+    run = get_scenario("drop").with_overrides({"sim.duration": 0.3}).run(hopper)
+    assert np.ptp(run.ground_energy) > 0.0
+    assert np.array_equal(run.ground_energy, stored_energy(run.record.ground, run.ground))

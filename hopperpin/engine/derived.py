@@ -18,6 +18,7 @@ from hopperpin.params import GroundParams
 from hopperpin.robot.chain import Chain, ChainState, hip_acceleration
 from hopperpin.robot.model import HopperModel
 from hopperpin.robot.zmp import center_of_pressure, point_mass_zmp
+from hopperpin.world.contact import stored_energy
 
 
 def add_derived_channels(
@@ -41,10 +42,7 @@ def add_derived_channels(
     arrays["com_velocity"] = np.column_stack(s.com_velocity)
     arrays["kinetic_energy"] = kinetic
     arrays["potential_energy"] = hopper.total_mass * hopper.gravity * s.com[1]
-    arrays["ground_energy"] = 0.5 * (
-        ground.tangential_stiffness * (g[:, :, 0] ** 2).sum(axis=1)
-        + ground.normal_stiffness * (g[:, :, 1] ** 2).sum(axis=1)
-    )
+    arrays["ground_energy"] = stored_energy(ground, g)
     arrays["zmp_cop"] = center_of_pressure(points, arrays["contact_force"])
     stance = arrays["phase"] != Phase.FLIGHT
     arrays["zmp_point_mass"] = point_mass_zmp(hip, hip_a, hopper.gravity, mask=stance)

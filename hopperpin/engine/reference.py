@@ -44,7 +44,7 @@ from hopperpin.engine.recording import (
 from hopperpin.params import GroundParams, Push, SimParams
 from hopperpin.robot.chain import Chain, rotate
 from hopperpin.robot.model import HopperModel
-from hopperpin.world.contact import ContactMode, GroundContact
+from hopperpin.world.contact import ContactMode, GroundContact, stored_energy
 from hopperpin.world.pushes import PushSchedule
 from hopperpin.world.terrain import Terrain
 
@@ -277,12 +277,7 @@ class ReferenceHopper:
             self._set_stop("diverged", Cause.BLOW_UP, [speed])
             return True
         if s.work_contact > ENERGY_SLACK:
-            p = self.ground_params
-            g = s.ground
-            stored = 0.5 * (
-                p.tangential_stiffness * (g[0] * g[0] + g[2] * g[2])
-                + p.normal_stiffness * (g[1] * g[1] + g[3] * g[3])
-            )
+            stored = float(stored_energy(self.ground_params, s.ground))
             if s.work_contact > stored + ENERGY_SLACK:
                 self._set_stop("diverged", Cause.ENERGY, [s.work_contact, stored])
                 return True

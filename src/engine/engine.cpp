@@ -278,10 +278,7 @@ bool Hopper::check_after_step() {
     return true;
   }
   if (state.work_contact > s.energy_slack) {
-    const GroundParams& p = contact.params();
-    const double* g = state.ground;
-    const double stored = 0.5 * (p.tangential_stiffness * (g[0] * g[0] + g[2] * g[2]) +
-                                 p.normal_stiffness * (g[1] * g[1] + g[3] * g[3]));
+    const double stored = stored_energy(contact.params(), state.ground);
     if (state.work_contact > stored + s.energy_slack) {
       set_stop(kDiverged, kEnergy, {state.work_contact, stored});
       return true;
