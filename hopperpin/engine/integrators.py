@@ -38,7 +38,7 @@ This module is the reference: the compiled engine (``src/engine/integrators.cpp`
 same floating-point operations in the same order, and the tests check that the two agree
 bit for bit. Products with matrices are therefore written out as sums in a fixed order
 (numpy's matrix products may sum in another), and the implicit step's linear system is
-solved by the Gaussian elimination written here, not by LAPACK.
+solved by the Gaussian elimination of :mod:`hopperpin.engine.implicit`, not by LAPACK.
 """
 
 from __future__ import annotations
@@ -49,8 +49,15 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from hopperpin.engine.implicit import (
+    add_contact_terms,
+    end_forces,
+    implicit_end_state,
+    implicit_points,
+    solve_linear,
+)
 from hopperpin.robot.chain import Chain, rotate
-from hopperpin.world.contact import ContactMode, GroundContact
+from hopperpin.world.contact import GroundContact
 from hopperpin.world.pushes import PushSchedule, generalized_push
 from hopperpin.world.terrain import Contact, Terrain
 
@@ -261,37 +268,6 @@ def semi_implicit_acceleration(
     state.tau = tau
 
 
-def solve_linear(A: list[list[float]], b: list[float]) -> list[float]:
-    """x with A x = b, by Gaussian elimination with partial pivoting (A is modified).
-
-    The row of the largest ``|pivot|`` is taken (the first of equals); the compiled engine
-    performs the same operations. Raises ZeroDivisionError if A is singular.
-    """
-    n = len(b)
-    x = list(b)
-    for col in range(n):
-        pivot = col
-        for row in range(col + 1, n):
-            if abs(A[row][col]) > abs(A[pivot][col]):
-                pivot = row
-        if pivot != col:
-            A[col], A[pivot] = A[pivot], A[col]
-            x[col], x[pivot] = x[pivot], x[col]
-        inv = A[col][col]
-        for row in range(col + 1, n):
-            factor = A[row][col] / inv
-            if factor != 0.0:
-                for k in range(col, n):
-                    A[row][k] -= factor * A[col][k]
-                x[row] -= factor * x[col]
-    for col in range(n - 1, -1, -1):
-        s = x[col]
-        for k in range(col + 1, n):
-            s -= A[col][k] * x[k]
-        x[col] = s / A[col][col]
-    return x
-
-
 def linearly_implicit_update(
     model: pin.Model,
     data: pin.Data,
@@ -305,7 +281,9 @@ def linearly_implicit_update(
 ) -> None:
     """Linearised backward Euler in the stiff terms; sets ``state.a`` and the torques applied.
 
-    With A_v = dQ/dv and A_q = dQ/dq of the pressing contact points (normal
+    With A_v = dQ/dv and A_q = dQ/dq of the pressing contact points, from the ground law's
+    linearisation on each point's branch
+    (:meth:`~hopperpin.world.contact.GroundContact.linearisation`: the normal
     spring-damper K_n, D_n; a sticking point's tangential spring-damper, K_t dt + D_t on
     its velocity; a slipping point's friction, mu times its normal force), each along its
     point's local frame (the rows J_t, J_n of its Jacobian along the ground's tangent and
@@ -319,41 +297,14 @@ def linearly_implicit_update(
     friction bound, change mode and the step is solved again (at most four times). The
     pushes (``push``, their generalized force) are held explicit.
     """
-    q, v = state.q, state.v
-    p = world.contact.params
-    K_n, D_n = p.normal_stiffness, p.normal_damping
-    c_t = p.tangential_stiffness * dt + p.tangential_damping
-    mu = p.friction_coefficient
-    f, modes, normals = state.forces, state.modes, state.normals
-    M = pin.crba(model, data, q).tolist()
-    h = pin.nonLinearEffects(model, data, q, v).tolist()
+    law = world.contact
+    M = pin.crba(model, data, state.q).tolist()
+    h = pin.nonLinearEffects(model, data, state.q, state.v).tolist()
     G = None if torque_velocity_jacobian is None else torque_velocity_jacobian.tolist()
-    vs = v.tolist()
-    # The explicit forces, back in each point's frame (t = (n_z, -n_x), n).
-    frames = [
-        (normals[2 * i + 1], -normals[2 * i], normals[2 * i], normals[2 * i + 1]) for i in range(2)
-    ]
-    f0 = []
-    for i, (tx, tz, nx, nz) in enumerate(frames):
-        fx, fz = f[2 * i], f[2 * i + 1]
-        f0 += [fx * tx + fz * tz, fx * nx + fz * nz]
-    active = [f0[2 * i + 1] > 0.0 for i in range(2)]
-    slip = [modes[i] == ContactMode.SLIP for i in range(2)]
-    rows = []
-    Jv = []
-    for (r_x, r_z), (tx, tz, nx, nz) in zip(levers, frames, strict=True):
-        Jx = [1.0, 0.0, r_z, 0.0, 0.0, 0.0]
-        Jz = [0.0, 1.0, -r_x, 0.0, 0.0, 0.0]
-        rows.append(
-            (
-                [tx * a + tz * b for a, b in zip(Jx, Jz, strict=True)],
-                [nx * a + nz * b for a, b in zip(Jx, Jz, strict=True)],
-            )
-        )
-        px, pz = vs[0] + r_z * vs[2], vs[1] - r_x * vs[2]
-        Jv.append((tx * px + tz * pz, nx * px + nz * pz))
+    vs = state.v.tolist()
+    points = implicit_points(state.forces, state.normals, state.modes, vs, levers)
+    mu = law.params.friction_coefficient
     dv = [0.0] * 6
-    local = [0.0] * 4  # each point's (f_t, f_n), as last solved
     for _ in range(4):
         A = [[0.0] * 6 for _ in range(6)]
         b = [0.0, 0.0, 0.0, float(tau[0]), float(tau[1]), float(tau[2])]
@@ -364,74 +315,21 @@ def linearly_implicit_update(
             for r in range(3):
                 for c in range(6):
                     A[3 + r][c] += G[r][c]
-        for i in range(2):
-            if not active[i]:
-                continue
-            Jt, Jn = rows[i]
-            ft0, fn0 = f0[2 * i], f0[2 * i + 1]
-            # Normal: f_n(q_k+1, v_k+1) = f_n - K_n dt Jn v_k - (K_n dt + D_n) Jn dv.
-            k_n = -(K_n * dt + D_n)
-            cn = -K_n * dt * Jv[i][1]
-            for r in range(6):
-                b[r] += (fn0 + cn) * Jn[r]
-                for c in range(6):
-                    A[r][c] += Jn[r] * (k_n * Jn[c])
-            if slip[i]:
-                sign = 1.0 if ft0 > 0.0 else -1.0
-                for r in range(6):
-                    b[r] += sign * mu * (fn0 + cn) * Jt[r]
-                    for c in range(6):
-                        A[r][c] += sign * mu * (Jt[r] * (k_n * Jn[c]))
-            else:
-                for r in range(6):
-                    b[r] += ft0 * Jt[r]
-                    for c in range(6):
-                        A[r][c] -= c_t * (Jt[r] * Jt[c])
+        lins = [law.linearisation(p.mode, p.f_t, dt) for p in points]
+        for point, lin in zip(points, lins, strict=True):
+            if point.active:
+                add_contact_terms(A, b, point, lin, dt)
         # (M - dt A) dv = dt (b - h), A = dQ/d(dv): the velocity and, through
         # q_k+1 = q_k + dt v_k+1, the position dependence of Q.
         system = [[M[r][c] - dt * A[r][c] for c in range(6)] for r in range(6)]
         dv = solve_linear(system, [dt * (b[r] - h[r]) for r in range(6)])
         changed = False
-        for i in range(2):
-            if not active[i]:
-                continue
-            r_x, r_z = levers[i]
-            tx, tz, nx, nz = frames[i]
-            px, pz = dv[0] + r_z * dv[2], dv[1] - r_x * dv[2]
-            fn = f0[2 * i + 1] - K_n * dt * Jv[i][1] - (K_n * dt + D_n) * (nx * px + nz * pz)
-            if fn < 0.0:
-                active[i] = False
-                changed = True
-                continue
-            if slip[i]:
-                ft = (1.0 if f0[2 * i] > 0.0 else -1.0) * mu * fn
-            else:
-                ft = f0[2 * i] - c_t * (tx * px + tz * pz)
-                if abs(ft) > mu * fn:
-                    slip[i] = True
-                    f0[2 * i] = ft
-                    changed = True
-                    continue
-            local[2 * i], local[2 * i + 1] = ft, fn
+        for point, lin, lever in zip(points, lins, levers, strict=True):
+            if point.active:
+                changed = end_forces(point, lin, lever, dv, dt, mu) or changed
         if not changed:
             break
-    g = state.ground
-    for i in range(2):
-        tx, tz, nx, nz = frames[i]
-        ft, fn = (local[2 * i], local[2 * i + 1]) if active[i] else (0.0, 0.0)
-        f[2 * i] = ft * tx + fn * nx
-        f[2 * i + 1] = ft * tz + fn * nz
-        modes[i] = 0 if not active[i] else (2 if slip[i] else 1)
-        if active[i]:
-            # The ground follows the pressing point to its end-of-step position along the
-            # normal, and a sticking point's ground surface moves with it.
-            r_x, r_z = levers[i]
-            ex = (vs[0] + dv[0]) + r_z * (vs[2] + dv[2])
-            ez = (vs[1] + dv[1]) - r_x * (vs[2] + dv[2])
-            g[2 * i + 1] += dt * (nx * ex + nz * ez)
-            if not slip[i]:
-                px, pz = dv[0] + r_z * dv[2], dv[1] - r_x * dv[2]
-                g[2 * i] += dt * (tx * px + tz * pz)
+    implicit_end_state(points, levers, vs, dv, dt, state.forces, state.ground, state.modes)
     state.a = np.array([x / dt for x in dv])
     applied = list(map(float, tau))
     if G is not None:

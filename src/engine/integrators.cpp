@@ -7,6 +7,8 @@
 #include <pinocchio/algorithm/crba.hpp>
 #include <pinocchio/algorithm/rnea.hpp>
 
+#include "engine/implicit.hpp"
+
 namespace hopperpin {
 
 namespace {
@@ -119,11 +121,8 @@ void advance(StepState& st, double dt, const Lever levers[2], const double* push
 void linearly_implicit_update(const Robot& r, pinocchio::Data& data, const World& w,
                               StepState& st, const Lever levers[2], const double tau[3],
                               const double (*G)[6], double dt, const double* push) {
-  const GroundParams& p = w.contact->params();
-  const double K_n = p.normal_stiffness, D_n = p.normal_damping;
-  const double c_t = p.tangential_stiffness * dt + p.tangential_damping;
-  const double mu = p.friction_coefficient;
-  double* f = st.forces;
+  const GroundContact& law = *w.contact;
+  const double mu = law.params().friction_coefficient;
   const Eigen::Map<const Eigen::VectorXd> qv(st.q, 6), vv(st.v, 6);
   pinocchio::crba(r.model, data, ConstRef(qv), pinocchio::Convention::LOCAL);
   data.M.triangularView<Eigen::StrictlyLower>() =
@@ -135,40 +134,9 @@ void linearly_implicit_update(const Robot& r, pinocchio::Data& data, const World
     h[i] = nle[i];
     for (int j = 0; j < 6; ++j) M[i][j] = data.M(i, j);
   }
-  const double* vs = st.v;
-  double frames[2][4];  // tx, tz, nx, nz
-  double f0[4];
-  bool active[2], slip[2];
-  double rows[2][2][6];  // Jt, Jn
-  double Jv[2][2];
-  for (int i = 0; i < 2; ++i) {
-    const double nx = st.normals[2 * i], nz = st.normals[2 * i + 1];
-    frames[i][0] = nz;
-    frames[i][1] = -nx;
-    frames[i][2] = nx;
-    frames[i][3] = nz;
-    const double tx = frames[i][0], tz = frames[i][1];
-    const double fx = f[2 * i], fz = f[2 * i + 1];
-    f0[2 * i] = fx * tx + fz * tz;
-    f0[2 * i + 1] = fx * nx + fz * nz;
-  }
-  for (int i = 0; i < 2; ++i) {
-    active[i] = f0[2 * i + 1] > 0.0;
-    slip[i] = st.modes[i] == kSlip;
-    const double r_x = levers[i].x, r_z = levers[i].z;
-    const double tx = frames[i][0], tz = frames[i][1], nx = frames[i][2], nz = frames[i][3];
-    const double jx[6] = {1.0, 0.0, r_z, 0.0, 0.0, 0.0};
-    const double jz[6] = {0.0, 1.0, -r_x, 0.0, 0.0, 0.0};
-    for (int k = 0; k < 6; ++k) {
-      rows[i][0][k] = tx * jx[k] + tz * jz[k];
-      rows[i][1][k] = nx * jx[k] + nz * jz[k];
-    }
-    const double px = vs[0] + r_z * vs[2], pz = vs[1] - r_x * vs[2];
-    Jv[i][0] = tx * px + tz * pz;
-    Jv[i][1] = nx * px + nz * pz;
-  }
+  ImplicitPoint points[2];
+  implicit_points(st.forces, st.normals, st.modes, st.v, levers, points);
   double dv[6] = {0.0};
-  double local[4] = {0.0, 0.0, 0.0, 0.0};
   for (int iteration = 0; iteration < 4; ++iteration) {
     double A[6][6] = {};
     double b[6] = {0.0, 0.0, 0.0, tau[0], tau[1], tau[2]};
@@ -179,29 +147,10 @@ void linearly_implicit_update(const Robot& r, pinocchio::Data& data, const World
       for (int rr = 0; rr < 3; ++rr)
         for (int c = 0; c < 6; ++c) A[3 + rr][c] += G[rr][c];
     }
+    ForceLinearisation lins[2];
+    for (int i = 0; i < 2; ++i) lins[i] = law.linearisation(points[i].mode(), points[i].f_t, dt);
     for (int i = 0; i < 2; ++i) {
-      if (!active[i]) continue;
-      const double* Jt = rows[i][0];
-      const double* Jn = rows[i][1];
-      const double ft0 = f0[2 * i], fn0 = f0[2 * i + 1];
-      const double k_n = -(K_n * dt + D_n);
-      const double cn = -K_n * dt * Jv[i][1];
-      for (int rr = 0; rr < 6; ++rr) {
-        b[rr] += (fn0 + cn) * Jn[rr];
-        for (int c = 0; c < 6; ++c) A[rr][c] += Jn[rr] * (k_n * Jn[c]);
-      }
-      if (slip[i]) {
-        const double sign = ft0 > 0.0 ? 1.0 : -1.0;
-        for (int rr = 0; rr < 6; ++rr) {
-          b[rr] += sign * mu * (fn0 + cn) * Jt[rr];
-          for (int c = 0; c < 6; ++c) A[rr][c] += sign * mu * (Jt[rr] * (k_n * Jn[c]));
-        }
-      } else {
-        for (int rr = 0; rr < 6; ++rr) {
-          b[rr] += ft0 * Jt[rr];
-          for (int c = 0; c < 6; ++c) A[rr][c] -= c_t * (Jt[rr] * Jt[c]);
-        }
-      }
+      if (points[i].active) add_contact_terms(A, b, points[i], lins[i], dt);
     }
     double system[6][6];
     for (int rr = 0; rr < 6; ++rr) {
@@ -211,51 +160,13 @@ void linearly_implicit_update(const Robot& r, pinocchio::Data& data, const World
     solve_linear(system, dv);
     bool changed = false;
     for (int i = 0; i < 2; ++i) {
-      if (!active[i]) continue;
-      const double r_x = levers[i].x, r_z = levers[i].z;
-      const double tx = frames[i][0], tz = frames[i][1], nx = frames[i][2], nz = frames[i][3];
-      const double px = dv[0] + r_z * dv[2], pz = dv[1] - r_x * dv[2];
-      const double fn = f0[2 * i + 1] - K_n * dt * Jv[i][1] - (K_n * dt + D_n) * (nx * px + nz * pz);
-      if (fn < 0.0) {
-        active[i] = false;
-        changed = true;
-        continue;
+      if (points[i].active) {
+        changed = end_forces(points[i], lins[i], levers[i], dv, dt, mu) || changed;
       }
-      double ft;
-      if (slip[i]) {
-        ft = (f0[2 * i] > 0.0 ? 1.0 : -1.0) * mu * fn;
-      } else {
-        ft = f0[2 * i] - c_t * (tx * px + tz * pz);
-        if (std::abs(ft) > mu * fn) {
-          slip[i] = true;
-          f0[2 * i] = ft;
-          changed = true;
-          continue;
-        }
-      }
-      local[2 * i] = ft;
-      local[2 * i + 1] = fn;
     }
     if (!changed) break;
   }
-  for (int i = 0; i < 2; ++i) {
-    const double tx = frames[i][0], tz = frames[i][1], nx = frames[i][2], nz = frames[i][3];
-    const double ft = active[i] ? local[2 * i] : 0.0;
-    const double fn = active[i] ? local[2 * i + 1] : 0.0;
-    f[2 * i] = ft * tx + fn * nx;
-    f[2 * i + 1] = ft * tz + fn * nz;
-    st.modes[i] = !active[i] ? kFree : (slip[i] ? kSlip : kStick);
-    if (active[i]) {
-      const double r_x = levers[i].x, r_z = levers[i].z;
-      const double ex = (vs[0] + dv[0]) + r_z * (vs[2] + dv[2]);
-      const double ez = (vs[1] + dv[1]) - r_x * (vs[2] + dv[2]);
-      st.ground[2 * i + 1] += dt * (nx * ex + nz * ez);
-      if (!slip[i]) {
-        const double px = dv[0] + r_z * dv[2], pz = dv[1] - r_x * dv[2];
-        st.ground[2 * i] += dt * (tx * px + tz * pz);
-      }
-    }
-  }
+  implicit_end_state(points, levers, st.v, dv, dt, st.forces, st.ground, st.modes);
   for (int i = 0; i < 6; ++i) st.a[i] = dv[i] / dt;
   for (int rr = 0; rr < 3; ++rr) {
     double s = tau[rr];
@@ -328,33 +239,6 @@ void step(int integrator, const Robot& r, pinocchio::Data& data, const World& wo
     std::copy(tau, tau + 3, st.tau);
   }
   advance(st, h, levers, push_q);
-}
-
-void solve_linear(double A[6][6], double b[6]) {
-  const int n = 6;
-  for (int col = 0; col < n; ++col) {
-    int pivot = col;
-    for (int row = col + 1; row < n; ++row) {
-      if (std::abs(A[row][col]) > std::abs(A[pivot][col])) pivot = row;
-    }
-    if (pivot != col) {
-      for (int k = 0; k < n; ++k) std::swap(A[col][k], A[pivot][k]);
-      std::swap(b[col], b[pivot]);
-    }
-    const double inv = A[col][col];
-    for (int row = col + 1; row < n; ++row) {
-      const double factor = A[row][col] / inv;
-      if (factor != 0.0) {
-        for (int k = col; k < n; ++k) A[row][k] -= factor * A[col][k];
-        b[row] -= factor * b[col];
-      }
-    }
-  }
-  for (int col = n - 1; col >= 0; --col) {
-    double s = b[col];
-    for (int k = col + 1; k < n; ++k) s -= A[col][k] * b[k];
-    b[col] = s / A[col][col];
-  }
 }
 
 }  // namespace hopperpin

@@ -55,8 +55,4 @@ inline void contact_levers(const Robot& r, double beta, Lever levers[2]) {
 void step(int integrator, const Robot& r, pinocchio::Data& data, const World& world,
           StepState& st, const double tau[3], const double (*G)[6], double t, double h);
 
-// x with A x = b by Gaussian elimination with partial pivoting (A, b modified;
-// the solution is left in b).
-void solve_linear(double A[6][6], double b[6]);
-
 }  // namespace hopperpin
