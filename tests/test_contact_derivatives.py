@@ -30,6 +30,7 @@ from hopperpin.world.contact import (
     JACOBIAN_OUTPUTS,
     ContactMode,
     GroundContact,
+    mode_rates,
     stored_energy,
 )
 
@@ -348,3 +349,31 @@ def test_the_ground_energy_channel_is_the_stored_energy(hopper) -> None:
     run = get_scenario("drop").with_overrides({"sim.duration": 0.3}).run(hopper)
     assert np.ptp(run.ground_energy) > 0.0
     assert np.array_equal(run.ground_energy, stored_energy(run.record.ground, run.ground))
+
+
+# ---------------------------------------------------------------------- mode rates
+def test_mode_rates_of_the_paper_foot() -> None:
+    """docs/convergence.md's numbers: the foot (0.3 kg, 1.25e-3 kg m^2 about the ankle,
+    points 0.1 m either side) pitches at (4 + 3.6) / 1.25e-3 = 6080 /s with K_d = 4; on
+    the normal spring sqrt(5e4 / 0.3) = 408 /s; D_n / m = 600 /s."""
+    rates = mode_rates(GROUND, 0.3, 1.25e-3, (-0.1, 0.1), 4.0)
+    assert rates.foot_pitch == pytest.approx(6080.0, rel=1e-12)
+    assert rates.normal_omega == pytest.approx(408.248, rel=1e-5)
+    assert rates.tangential_omega == pytest.approx(577.350, rel=1e-5)
+    assert rates.normal_damping_rate == pytest.approx(600.0, rel=1e-12)
+    assert rates.tangential_damping_rate == pytest.approx(333.333, rel=1e-5)
+
+
+@pytest.mark.parametrize(
+    ("args", "name"),
+    [
+        ((0.0, 1e-3, 4.0), "foot_mass = 0"),
+        ((0.3, -1e-3, 4.0), "foot_inertia = -0.001"),
+        ((0.3, 1e-3, -1.0), "ankle_damping = -1"),
+        ((math.nan, 1e-3, 4.0), "foot_mass = nan"),
+    ],
+)
+def test_mode_rates_refuses_a_bad_foot(args: tuple[float, float, float], name: str) -> None:
+    mass, inertia, damping = args
+    with pytest.raises(ValueError, match=f"^mode_rates: {name} must be finite"):
+        mode_rates(GROUND, mass, inertia, (-0.1, 0.1), damping)

@@ -9,12 +9,18 @@ and against the explicit integrator at a small step.
 
 from __future__ import annotations
 
+import subprocess
+import sys
+
 import numpy as np
 import pinocchio as pin
 import pytest
 
 from hopperpin import HopperModel, SimParams, get_scenario
 from hopperpin.analysis.metrics import hop_metrics
+from hopperpin.engine.integrators import STEP_LIMITS, StepLimits, check_step_limits
+from hopperpin.params import INTEGRATORS
+from hopperpin.run.scenarios import step_size_warning
 
 IMPLICIT = "linearly_implicit_euler"
 
@@ -99,3 +105,64 @@ def test_paper_gait_at_one_millisecond(hopper):
     assert run.status == "completed", run.message
     speeds = hop_metrics(run).mean_speeds
     assert np.all(np.abs(speeds[5:] - 1.0) <= 0.1), speeds
+
+
+# ------------------------------------------------------------------ step-size limits
+def test_every_integrator_has_its_step_limits_and_the_implicit_one_none_said():
+    assert set(STEP_LIMITS) == set(INTEGRATORS)
+    implicit = STEP_LIMITS[IMPLICIT]
+    assert (implicit.omega, implicit.damping_rate, implicit.foot_pitch) == (None, None, None)
+    assert "at the step's end" in implicit.unlimited
+    assert not implicit.any
+    assert STEP_LIMITS["semi_implicit_euler"].foot_pitch == 1.6
+    assert STEP_LIMITS["midpoint"].foot_pitch == 1.15
+
+
+def test_a_missing_or_unknown_integrator_is_named():
+    table = {k: v for k, v in STEP_LIMITS.items() if k != "midpoint"}
+    with pytest.raises(ValueError, match="no entry for the integrator 'midpoint'"):
+        check_step_limits(table)
+    with pytest.raises(ValueError, match="'rk4', which is no integrator"):
+        check_step_limits({**STEP_LIMITS, "rk4": StepLimits(0.5, 2.0, 1.0, 1.0)})
+
+
+def test_a_new_integrator_without_step_limits_fails_at_import():
+    """Checked when the module is imported: a scheme added to INTEGRATORS without its
+    limits is refused by name (the module re-executed in a fresh interpreter)."""
+    code = (
+        "import importlib, hopperpin.params as p, hopperpin.engine.integrators as m\n"
+        "p.INTEGRATORS = p.INTEGRATORS + ('runge_kutta_4',)\n"
+        "importlib.reload(m)\n"
+    )
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=120)
+    assert done.returncode != 0
+    assert "STEP_LIMITS has no entry for the integrator 'runge_kutta_4'" in done.stderr
+
+
+@pytest.mark.parametrize(
+    ("changes", "reason"),
+    [
+        ({"omega": -1.0}, "StepLimits.omega = -1.0: must be None or finite and > 0"),
+        ({"foot_pitch": float("inf")}, "StepLimits.foot_pitch = inf"),
+        ({"damping_rate": None}, "a limit of None needs its reason"),
+    ],
+)
+def test_step_limits_are_validated(changes, reason):
+    values = {"omega": 0.5, "omega_unstable": 2.0, "damping_rate": 1.0, "foot_pitch": 1.0}
+    with pytest.raises(ValueError, match=reason.replace("(", r"\(")):
+        StepLimits(**{**values, **changes})
+
+
+def test_the_warning_combines_the_schemes_limits_with_the_configuration(hopper):
+    """At dt = 2e-4 the paper's foot pitches at dt r = 1.22: over the midpoint step's 1.15,
+    under semi-implicit Euler's 1.6; the implicit scheme is never warned."""
+    cfg = get_scenario("paper").with_changes(sim=SimParams(dt=2e-4, control_period=2e-4))
+    message = step_size_warning(cfg, hopper)
+    assert message is not None
+    assert "= 1.22 > 1.15 (the midpoint step's stability limit)" in message
+    explicit = cfg.with_changes(
+        sim=SimParams(dt=2e-4, control_period=2e-4, integrator="semi_implicit_euler")
+    )
+    assert step_size_warning(explicit, hopper) is None
+    implicit = cfg.with_changes(sim=SimParams(dt=1e-2, control_period=1e-2, integrator=IMPLICIT))
+    assert step_size_warning(implicit, hopper) is None

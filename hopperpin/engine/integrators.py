@@ -39,6 +39,10 @@ same floating-point operations in the same order, and the tests check that the t
 bit for bit. Products with matrices are therefore written out as sums in a fixed order
 (numpy's matrix products may sum in another), and the implicit step's linear system is
 solved by the Gaussian elimination of :mod:`hopperpin.engine.implicit`, not by LAPACK.
+
+Each scheme's largest step on each of the contact's mode rates is a property of the
+scheme, :data:`STEP_LIMITS`; :func:`hopperpin.run.scenarios.check_step_size` combines it
+with a run's configuration.
 """
 
 from __future__ import annotations
@@ -56,6 +60,7 @@ from hopperpin.engine.implicit import (
     implicit_points,
     solve_linear,
 )
+from hopperpin.params import INTEGRATORS
 from hopperpin.robot.chain import Chain, rotate
 from hopperpin.world.contact import GroundContact
 from hopperpin.world.pushes import PushSchedule, generalized_push
@@ -428,3 +433,74 @@ def step(
     else:
         semi_implicit_acceleration(model, data, state, levers, tau, push)
     advance(state, h, levers, push)
+
+
+@dataclass(frozen=True)
+class StepLimits:
+    """How large a step a scheme takes: the largest step times each of the contact's mode
+    rates (:class:`hopperpin.world.contact.ModeRates`) it is given without a warning.
+
+    Attributes:
+        omega: dt * omega of the foot on a ground spring, normal or tangential (accuracy).
+        omega_unstable: dt * omega from which the scheme is unstable, said in the warning.
+        damping_rate: dt * D / m_foot of the ground's dampers (accuracy).
+        foot_pitch: dt times the foot's pitch rate, the scheme's stability limit.
+        unlimited: Why a limit is ``None``: the scheme has none on that rate.
+    """
+
+    omega: float | None
+    omega_unstable: float | None
+    damping_rate: float | None
+    foot_pitch: float | None
+    unlimited: str = ""
+
+    def __post_init__(self) -> None:
+        limits = (self.omega, self.omega_unstable, self.damping_rate, self.foot_pitch)
+        names = ("omega", "omega_unstable", "damping_rate", "foot_pitch")
+        for name, value in zip(names, limits, strict=True):
+            if value is not None and not (math.isfinite(value) and value > 0.0):
+                raise ValueError(f"StepLimits.{name} = {value!r}: must be None or finite and > 0")
+        if None in limits and not self.unlimited:
+            raise ValueError("StepLimits: a limit of None needs its reason (unlimited)")
+
+    @property
+    def any(self) -> bool:
+        """Whether the scheme has a limit on any rate."""
+        return any(x is not None for x in (self.omega, self.damping_rate, self.foot_pitch))
+
+
+#: Each scheme's :class:`StepLimits`, keyed by every name of ``hopperpin.params.INTEGRATORS``
+#: (checked at import, :func:`check_step_limits`). On the ground's modes, dt omega <= 0.5 and
+#: dt D / m_foot <= 1 for accuracy; the explicit schemes go unstable from dt omega = 2. On the
+#: foot's pitch, measured on the drop-and-bounce where the foot starts to chatter
+#: (docs/convergence.md): 1.6 to 1.75 for semi-implicit Euler and 1.03 to 1.25 for the
+#: midpoint step (K_d = 4 to 10).
+STEP_LIMITS: dict[str, StepLimits] = {
+    "semi_implicit_euler": StepLimits(0.5, 2.0, 1.0, 1.6),
+    "linearly_implicit_euler": StepLimits(
+        None,
+        None,
+        None,
+        None,
+        unlimited="it takes the contact springs and dampers and the controller's velocity "
+        "feedback (the ankle's K_d) at the step's end, to first order: the ground's modes "
+        "and the foot's pitch are stable at any step",
+    ),
+    "midpoint": StepLimits(0.5, 2.0, 1.0, 1.15),
+}
+
+
+def check_step_limits(
+    table: dict[str, StepLimits], integrators: tuple[str, ...] = INTEGRATORS
+) -> None:
+    """Raise ValueError, naming it, if a scheme of ``integrators`` has no entry in ``table``
+    or an entry names no scheme."""
+    for name in integrators:
+        if name not in table:
+            raise ValueError(f"STEP_LIMITS has no entry for the integrator {name!r}")
+    for name in table:
+        if name not in integrators:
+            raise ValueError(f"STEP_LIMITS names {name!r}, which is no integrator")
+
+
+check_step_limits(STEP_LIMITS)

@@ -35,6 +35,7 @@ import numpy as np
 
 from hopperpin.control.base import Controller
 from hopperpin.control.registry import get_controller_kind
+from hopperpin.engine.integrators import STEP_LIMITS, StepLimits
 from hopperpin.engine.results import SimResult
 from hopperpin.engine.sim import simulate
 from hopperpin.exceptions import (
@@ -56,6 +57,7 @@ from hopperpin.params import (
     validate_fields,
 )
 from hopperpin.robot.model import COORDINATE_NAMES, HopperModel, load_model
+from hopperpin.world.contact import ModeRates, mode_rates
 
 #: The paper's initial configuration (Section IV), as x, z, beta, theta1, theta2, theta3.
 PAPER_INITIAL_Q: tuple[float, ...] = (0.0, 0.5, 0.0, math.pi / 6, -math.pi / 3, math.pi / 6)
@@ -608,67 +610,35 @@ def _override_error(field: str, value: Any, reason: str, source: str | None) -> 
 
 
 # --------------------------------------------------------------------------- step size
-#: Largest dt * omega accepted without a warning (omega, the stiffest contact mode's).
-MAX_DT_OMEGA = 0.5
-#: Largest dt * D / m accepted without a warning (ground damping rate).
-MAX_DT_DAMPING_RATE = 1.0
-#: The largest foot pitch rate times the step accepted, by integrator. The rate is
-#: (K_d + D_n (d_heel^2 + d_toe^2)) / I_foot, the foot pitching about the ankle against the
-#: ankle's damping and the ground's dampers, the stance's fastest mode
-#: (docs/convergence.md). Measured on the drop-and-bounce where the foot starts to chatter,
-#: 1.6 to 1.75 for semi-implicit Euler and 1.03 to 1.25 for the midpoint step (K_d = 4 to
-#: 10); the linearly implicit step treats both dampings implicitly.
-MAX_DT_FOOT_PITCH = {"semi_implicit_euler": 1.6, "midpoint": 1.15}
-
-
 def step_size_warning(cfg: RunConfig, hopper: HopperModel | None = None) -> str | None:
     """The text of :func:`check_step_size`'s warning for ``cfg``, or ``None`` if the step is fine.
 
     The command line prints it as one line; :func:`check_step_size` issues it as
     a :class:`~hopperpin.exceptions.StiffnessWarning`.
     """
-    if cfg.sim.integrator == "linearly_implicit_euler":
+    limits = STEP_LIMITS[cfg.sim.integrator]
+    if not limits.any:
         return None
     hopper = hopper or cfg.load_model()
     m = hopper.link_masses["foot"]
-    g = cfg.ground
-    dt = cfg.sim.dt
-    problems = []
-    for label, K, D, ks, ds in (
-        ("normal", g.normal_stiffness, g.normal_damping, "K_n", "D_n"),
-        ("tangential", g.tangential_stiffness, g.tangential_damping, "K_t", "D_t"),
-    ):
-        omega = math.sqrt(K / m)
-        rate = D / m
-        largest = min(MAX_DT_OMEGA / omega if omega > 0 else math.inf, MAX_DT_DAMPING_RATE / rate)
-        if dt * omega > MAX_DT_OMEGA:
-            problems.append(
-                (
-                    largest,
-                    f"{label} contact mode: dt * sqrt({ks} / m_foot) = {dt * omega:.3g} "
-                    f"> {MAX_DT_OMEGA}" + (" (unstable above 2)" if dt * omega >= 2.0 else ""),
-                )
-            )
-        if dt * rate > MAX_DT_DAMPING_RATE:
-            problems.append(
-                (
-                    largest,
-                    f"{label} ground damping: dt * {ds} / m_foot = {dt * rate:.3g} "
-                    f"> {MAX_DT_DAMPING_RATE}",
-                )
-            )
-    limit = MAX_DT_FOOT_PITCH[cfg.sim.integrator]
     (foot_mass, (cx, cz)), foot_inertia = (
         hopper.link_centres()[0],
         hopper.link_rotational_inertias()[0],
     )
-    inertia = foot_inertia + foot_mass * (cx * cx + cz * cz)
-    levers = float((hopper.contact_points_in_foot()[:, 0] ** 2).sum())
+    d_heel, d_toe = (float(d) for d in hopper.contact_points_in_foot()[:, 0])
     # The ankle's damping is the shipped controllers' PD (controller.flight_kd); a kind
     # of the user's without that field adds none of its own that is known here.
-    ankle_damping = float(getattr(cfg.controller, "flight_kd", 0.0))
-    pitch_rate = (ankle_damping + g.normal_damping * levers) / inertia
-    if dt * pitch_rate > limit:
+    rates = mode_rates(
+        cfg.ground,
+        m,
+        foot_inertia + foot_mass * (cx * cx + cz * cz),
+        (d_heel, d_toe),
+        float(getattr(cfg.controller, "flight_kd", 0.0)),
+    )
+    dt = cfg.sim.dt
+    problems = _ground_mode_problems(dt, limits, rates)
+    pitch_rate, limit = rates.foot_pitch, limits.foot_pitch
+    if limit is not None and dt * pitch_rate > limit:
         problems.append(
             (
                 limit / pitch_rate,
@@ -685,6 +655,40 @@ def step_size_warning(cfg: RunConfig, hopper: HopperModel | None = None) -> str 
         + "; ".join(p[1] for p in problems)
         + f". The results may be inaccurate or diverge; use sim.dt <= {advice:.3g} s."
     )
+
+
+def _ground_mode_problems(
+    dt: float, limits: StepLimits, rates: ModeRates
+) -> list[tuple[float, str]]:
+    """(largest dt, text) of each ground mode whose rate times dt exceeds the scheme's limit."""
+    problems = []
+    for label, omega, rate, ks, ds in (
+        ("normal", rates.normal_omega, rates.normal_damping_rate, "K_n", "D_n"),
+        ("tangential", rates.tangential_omega, rates.tangential_damping_rate, "K_t", "D_t"),
+    ):
+        largest = min(
+            limits.omega / omega if limits.omega is not None and omega > 0 else math.inf,
+            limits.damping_rate / rate if limits.damping_rate is not None else math.inf,
+        )
+        if limits.omega is not None and dt * omega > limits.omega:
+            unstable = limits.omega_unstable is not None and dt * omega >= limits.omega_unstable
+            problems.append(
+                (
+                    largest,
+                    f"{label} contact mode: dt * sqrt({ks} / m_foot) = {dt * omega:.3g} "
+                    f"> {limits.omega}"
+                    + (f" (unstable above {limits.omega_unstable:g})" if unstable else ""),
+                )
+            )
+        if limits.damping_rate is not None and dt * rate > limits.damping_rate:
+            problems.append(
+                (
+                    largest,
+                    f"{label} ground damping: dt * {ds} / m_foot = {dt * rate:.3g} "
+                    f"> {limits.damping_rate}",
+                )
+            )
+    return problems
 
 
 def check_step_size(
@@ -705,8 +709,11 @@ def check_step_size(
     foot pitching about the ankle (inertia I_foot about it) against the ankle's
     damping K_d (``controller.flight_kd``) and the ground dampers at the heel and
     toe: its rate (K_d + D_n (d_heel^2 + d_toe^2)) / I_foot times dt must stay
-    under :data:`MAX_DT_FOOT_PITCH` of the integrator. The linearly implicit
-    integrator treats these modes implicitly, so no warning is given for it.
+    under the integrator's limit. The rates are the ground law's
+    (:func:`hopperpin.world.contact.mode_rates`), the limits each scheme's
+    (:data:`hopperpin.engine.integrators.STEP_LIMITS`); the linearly implicit
+    integrator has none (it treats these modes implicitly), so no warning is given
+    for it.
 
     Args:
         cfg: The run configuration.
