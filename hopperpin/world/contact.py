@@ -85,11 +85,12 @@ class ContactPoint:
     mode: ContactMode
 
 
-#: The law's outputs at one point over one step: the rows of :class:`ContactJacobian`.
+#: The law's outputs at one point over one step, the rows of :class:`ContactJacobian`.
 JACOBIAN_OUTPUTS: tuple[str, ...] = ("f_cx", "f_cz", "x_g", "z_g")
-#: What they depend on, its columns: the point's position along the ground's tangent and
-#: normal (``x_H``, ``z_H``) and its velocity, the ground state before the step, and the
-#: ground's parameters (:class:`~hopperpin.params.GroundParams`).
+#: What they depend on, the columns of :class:`ContactJacobian`, in this order. The point's
+#: position along the ground's tangent and normal (``x_H``, ``z_H``) and its velocity, the
+#: ground state before the step, and the ground's parameters
+#: (:class:`~hopperpin.params.GroundParams`).
 JACOBIAN_INPUTS: tuple[str, ...] = (
     "x_H", "z_H", "xd_H", "zd_H", "x_g", "z_g", "K_n", "D_n", "K_t", "D_t", "mu"
 )  # fmt: skip
