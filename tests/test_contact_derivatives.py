@@ -11,8 +11,9 @@ The difference step is 1e-5 of each input's magnitude (at least of its typical s
 Inside a branch the law is linear or bilinear in most inputs, so the truncation error is
 that of the exp(-h K/D) and 1/K_t terms, O(step^2) ~ 1e-10; the rounding error is about
 eps / step ~ 1e-11 of the output over the derivative's share of it. Measured over the
-states below, the worst relative error is 2.5e-10 at 1e-5, 1e-8 at 1e-4 and 1e-6
-(truncation and rounding, either side of the optimum), 1.2e-7 at 1e-7.
+states of the test below (STEP set to each value), the worst relative error of a branch is
+1e-10 to 3.8e-9 at 1e-5; 9e-9 at 1e-4 and 5.8e-8 at 1e-6 (truncation and rounding, either
+side of the optimum); 9.7e-7 at 1e-3 and 9.9e-7 at 1e-7.
 """
 
 from __future__ import annotations
