@@ -75,8 +75,6 @@ OVERSIZE: dict[str, set[str]] = {
     # Seven commands in one module; the parser, with the shared options three times, in one
     # function.
     "cli/__init__.py": {"lines", "build_parser"},
-    # The contact law's linearisation written inside the update.
-    "engine/integrators.py": {"linearly_implicit_update"},
     # The schema, the override engine, the step-size limits and the catalogue together.
     "run/scenarios.py": {"lines"},
     # The three executors, the chunks and the report beside run_sweep.
