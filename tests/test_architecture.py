@@ -79,8 +79,6 @@ OVERSIZE: dict[str, set[str]] = {
     "engine/integrators.py": {"linearly_implicit_update"},
     # The schema, the override engine, the step-size limits and the catalogue together.
     "run/scenarios.py": {"lines"},
-    # The three executors, the chunks and the report beside run_sweep.
-    "sweeps/run.py": {"lines"},
     # The spec's classes, every axis kind and their checks beside the reader of the file.
     "sweeps/spec.py": {"lines", "sweep_spec_from_dict"},
 }

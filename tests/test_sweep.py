@@ -402,7 +402,7 @@ def test_an_unreachable_scheduler_is_one_clear_error(
     monkeypatch: pytest.MonkeyPatch,
 ) -> None:
     pytest.importorskip("distributed")
-    from hopperpin.sweeps import run as sweep
+    from hopperpin.sweeps import executors as sweep
 
     monkeypatch.setattr(sweep, "SCHEDULER_TIMEOUT", 1.0)
     result, _ = mixed

@@ -125,7 +125,7 @@ def test_a_sweep_that_is_interrupted_says_so_in_its_result(
 ) -> None:
     """In Python: Ctrl-C (here a KeyboardInterrupt from the second chunk) makes an
     ``interrupted`` result holding the runs journaled before it, each once."""
-    from hopperpin.sweeps import run as sweep
+    from hopperpin.sweeps import executors as sweep
 
     spec = load_sweep_spec(_write(tmp_path, SHORT_THEN_LONG))
     run_chunk = sweep.run_chunk
