@@ -79,8 +79,6 @@ OVERSIZE: dict[str, set[str]] = {
     "engine/integrators.py": {"linearly_implicit_update"},
     # The schema, the override engine, the step-size limits and the catalogue together.
     "run/scenarios.py": {"lines"},
-    # The spec's classes, every axis kind and their checks beside the reader of the file.
-    "sweeps/spec.py": {"lines", "sweep_spec_from_dict"},
 }
 
 #: Within the viz package, module -> the viz modules it may import: the scene knows

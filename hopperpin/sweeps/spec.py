@@ -42,7 +42,8 @@ in ``[set]`` but not swept; its elements can, by index from 0, in quoted keys:
 Every value is checked by :meth:`RunConfig.with_overrides
 <hopperpin.run.scenarios.RunConfig.with_overrides>`, the checks of a
 configuration file, on every run's combination before any run starts; the
-structure of the spec (its tables, ranges, lengths, settings) is checked here.
+structure of the spec (its tables, ranges, lengths, settings) is checked here and,
+for each kind of swept field, in :mod:`hopperpin.sweeps.axes`.
 Each problem is a :class:`~hopperpin.exceptions.ConfigError` that names the
 spec file, the field and the value, for example::
 
@@ -53,7 +54,6 @@ spec file, the field and the value, for example::
 from __future__ import annotations
 
 import hashlib
-import itertools
 import json
 import math
 import os
@@ -63,54 +63,20 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-import numpy as np
-
-from hopperpin.exceptions import (
-    ConfigError,
-    ParameterError,
-    StiffnessWarning,
-    counted,
-    did_you_mean,
-    format_value,
-    type_name,
-)
+from hopperpin.exceptions import ParameterError, StiffnessWarning, did_you_mean, type_name
 from hopperpin.run.config import load_config, read_toml
 from hopperpin.run.scenarios import RunConfig, array_field, get_scenario
+from hopperpin.sweeps.axes import Axis, _error, _is_number, _mode_axes
 
+# Axis, with the axis kinds, is the spec's too: the type of SweepSpec.axes.
 __all__ = ["MODES", "Axis", "SweepSpec", "load_sweep_spec", "sweep_spec_from_dict"]
 
 #: The ways a spec lays out its runs, one table each.
 MODES: tuple[str, ...] = ("grid", "list", "random")
-#: How a range or a random field is spaced.
-SCALES: tuple[str, ...] = ("linear", "log")
-#: The most runs a spec may make (each takes a RunConfig in memory before any runs).
-MAX_RUNS = 100_000
 
 #: Settings of a spec, their defaults and what they take.
 _SETTINGS: dict[str, Any] = {"last_hops": 5, "speed_tolerance": 0.1, "multipliers": False}
 _TOP_KEYS: tuple[str, ...] = ("name", "scenario", "config", "seed", *_SETTINGS, "set", *MODES)
-_RANGE_KEYS = ("start", "stop", "num", "scale")
-_RANDOM_KEYS = ("low", "high", "scale")
-
-
-@dataclass(frozen=True)
-class Axis:
-    """One swept field.
-
-    Attributes:
-        field: Its dotted name.
-        values: Its values, one per grid point (``grid``), per run (``list``,
-            ``random``).
-        scale: ``"linear"`` or ``"log"`` for a range or random samples, ``"list"``
-            for values given one by one.
-        low, high: The bounds of random samples (``None`` otherwise).
-    """
-
-    field: str
-    values: tuple[Any, ...]
-    scale: str = "list"
-    low: float | None = None
-    high: float | None = None
 
 
 @dataclass(frozen=True)
@@ -198,20 +164,6 @@ class SweepSpec:
             ],
             "base": self.base.to_dict(),
         }
-
-
-# --------------------------------------------------------------------------- errors
-def _error(source: str, where: str | None, value: Any, reason: str) -> ConfigError:
-    """``<file>: <where> = <value>: <reason>`` (or ``<file>: <reason>``), as config.py says it."""
-    if where is None:
-        return ConfigError(f"{source}: {reason}", path=source, reason=reason)
-    message = f"{source}: {where} = {format_value(value)}: {reason}"
-    field = where.rpartition("] ")[2]
-    return ConfigError(message, path=source, field=field, value=value, reason=reason)
-
-
-def _is_number(value: Any) -> bool:
-    return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
 # --------------------------------------------------------------------------- reading
@@ -307,36 +259,7 @@ def sweep_spec_from_dict(
             raise _error(
                 source, f"[{mode}] {field}", swept[field], "is also set in [set]: give it once"
             )
-    if mode == "grid":
-        axes = tuple(_grid_axis(source, f, v) for f, v in swept.items())
-        count = math.prod(len(a.values) for a in axes)
-        _check_count(source, count, "the grid has")
-        runs = [dict(zip(swept, combo, strict=True)) for combo in _product(axes)]
-    elif mode == "list":
-        axes = tuple(_list_axis(source, f, v) for f, v in swept.items())
-        first = axes[0]
-        for axis in axes[1:]:
-            if len(axis.values) != len(first.values):
-                raise _error(
-                    source,
-                    f"[list] {axis.field}",
-                    list(axis.values),
-                    f"has {counted(len(axis.values), 'value')}, but {first.field} has "
-                    f"{len(first.values)}: give every field one value per run",
-                )
-        _check_count(source, len(first.values), "the list has")
-        runs = [{a.field: a.values[k] for a in axes} for k in range(len(first.values))]
-    else:
-        if seed is None:
-            raise _error(
-                source, None, None, "random samples need a seed: add seed = <an integer >= 0>"
-            )
-        if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
-            raise _error(source, "[random] samples", samples, "must be an integer >= 1")
-        _check_count(source, samples, "[random] samples asks for")
-        bounds = [_random_bounds(source, f, v, base_cfg) for f, v in swept.items()]
-        axes = _random_axes(bounds, samples, seed)
-        runs = [{a.field: a.values[k] for a in axes} for k in range(samples)]
+    axes, runs = _mode_axes(source, mode, swept, samples, seed, base_cfg)
 
     configs = _configs(base_cfg, runs, source)
     # The values as the configurations store them (an int given for a float is a float).
@@ -470,147 +393,6 @@ def _check_sweepable(source: str, mode: str, field: str, value: Any, base: RunCo
             "is an array field: it can be set in [set] but not swept (a table column holds "
             "one number per run); sweep its elements by index, e.g. initial.q[1]",
         )
-
-
-def _check_count(source: str, count: int, what: str) -> None:
-    if count > MAX_RUNS:
-        raise _error(
-            source,
-            None,
-            None,
-            f"{what} {count:,} runs, more than the {MAX_RUNS:,} a sweep may make",
-        )
-
-
-def _scalar_values(source: str, where: str, values: list[Any]) -> tuple[Any, ...]:
-    if not values:
-        raise _error(source, where, values, "must hold at least one value")
-    for v in values:
-        if isinstance(v, (Mapping, list)):
-            raise _error(
-                source,
-                where,
-                values,
-                f"each value must be a number, a boolean or a string, not {type_name(v)}",
-            )
-    return tuple(values)
-
-
-def _grid_axis(source: str, field: str, value: Any) -> Axis:
-    where = f"[grid] {field}"
-    if isinstance(value, list):
-        return Axis(field, _scalar_values(source, where, value))
-    if not isinstance(value, Mapping):
-        raise _error(
-            source,
-            where,
-            value,
-            "must be a list of values or a range { start, stop, num }; a value every run "
-            "takes belongs in [set]",
-        )
-    for key in value:
-        if key not in _RANGE_KEYS:
-            raise _error(
-                source,
-                f"{where}.{key}",
-                value[key],
-                "unknown key of a range"
-                + did_you_mean(str(key), _RANGE_KEYS, listing="keys: " + ", ".join(_RANGE_KEYS)),
-            )
-    for key in ("start", "stop", "num"):
-        if key not in value:
-            raise _error(
-                source, where, value, f"a range needs start, stop and num; {key} is missing"
-            )
-    start, stop, num = value["start"], value["stop"], value["num"]
-    scale = value.get("scale", "linear")
-    for key, x in (("start", start), ("stop", stop)):
-        if not _is_number(x) or not math.isfinite(x):
-            raise _error(source, f"{where}.{key}", x, "must be a finite number")
-    if isinstance(num, bool) or not isinstance(num, int) or num < 1:
-        raise _error(source, f"{where}.num", num, "must be an integer >= 1")
-    _check_count(source, num, f"{where}.num asks for")
-    if scale not in SCALES:
-        raise _error(source, f"{where}.scale", scale, "must be one of " + ", ".join(SCALES))
-    if scale == "log":
-        if start <= 0 or stop <= 0:
-            raise _error(source, where, value, "a log range needs start > 0 and stop > 0")
-        points = np.geomspace(float(start), float(stop), num)
-    else:
-        points = np.linspace(float(start), float(stop), num)
-    return Axis(field, tuple(float(x) for x in points), scale)
-
-
-def _list_axis(source: str, field: str, value: Any) -> Axis:
-    where = f"[list] {field}"
-    if not isinstance(value, list):
-        raise _error(
-            source,
-            where,
-            value,
-            "must be a list of values, one per run; a value every run takes belongs in [set]",
-        )
-    return Axis(field, _scalar_values(source, where, value))
-
-
-def _random_bounds(
-    source: str, field: str, value: Any, base: RunConfig
-) -> tuple[str, float, float, str]:
-    where = f"[random] {field}"
-    if not isinstance(value, Mapping):
-        raise _error(
-            source, where, value, 'must be a table { low, high } (scale = "log" for log-uniform)'
-        )
-    for key in value:
-        if key not in _RANDOM_KEYS:
-            raise _error(
-                source,
-                f"{where}.{key}",
-                value[key],
-                "unknown key of a random field"
-                + did_you_mean(str(key), _RANDOM_KEYS, listing="keys: " + ", ".join(_RANDOM_KEYS)),
-            )
-    for key in ("low", "high"):
-        if key not in value:
-            raise _error(
-                source, where, value, f"random samples need low and high; {key} is missing"
-            )
-        x = value[key]
-        if not _is_number(x) or not math.isfinite(x):
-            raise _error(source, f"{where}.{key}", x, "must be a finite number")
-    low, high = float(value["low"]), float(value["high"])
-    scale = value.get("scale", "linear")
-    if scale not in SCALES:
-        raise _error(source, f"{where}.scale", scale, "must be one of " + ", ".join(SCALES))
-    if not low < high:
-        raise _error(source, f"{where}.high", value["high"], f"must be > low = {value['low']!r}")
-    if scale == "log" and low <= 0:
-        raise _error(source, f"{where}.low", value["low"], "log-uniform samples need low > 0")
-    # The field's own checks on both bounds; a field with a range then takes every sample.
-    for x in (low, high):
-        base.with_overrides({field: x}, source=source)
-    return field, low, high, scale
-
-
-def _random_axes(
-    bounds: list[tuple[str, float, float, str]], samples: int, seed: int
-) -> tuple[Axis, ...]:
-    """The samples: a (samples, fields) block of uniform numbers from the seed, mapped onto
-    each field's bounds, linearly or log-uniformly (kept inside the bounds)."""
-    u = np.random.default_rng(seed).random((samples, len(bounds)))
-    axes = []
-    for j, (field, low, high, scale) in enumerate(bounds):
-        if scale == "log":
-            x = np.exp(math.log(low) + u[:, j] * (math.log(high) - math.log(low)))
-        else:
-            x = low + u[:, j] * (high - low)
-        x = np.clip(x, low, high)
-        axes.append(Axis(field, tuple(float(v) for v in x), scale, low, high))
-    return tuple(axes)
-
-
-def _product(axes: tuple[Axis, ...]) -> itertools.product:
-    return itertools.product(*(a.values for a in axes))
 
 
 def _configs(base: RunConfig, runs: list[dict[str, Any]], source: str) -> list[RunConfig]:
