@@ -18,7 +18,7 @@ import pinocchio as pin
 
 from hopperpin import load_model
 from hopperpin.robot import dynamics as dyn
-from hopperpin.run.scenarios import PAPER_INITIAL_Q
+from hopperpin.run.fields import PAPER_INITIAL_Q
 
 from .common import Settings, compare_statements, format_table, median_ratio_text, us
 

@@ -20,8 +20,8 @@ import math
 from pathlib import Path
 
 from hopperpin.figures.paper import save_figure
-from hopperpin.sweeps.robustness import survival_rate, survived_range
 from hopperpin.figures.robustness import PANELS, robustness_figure
+from hopperpin.sweeps.robustness import survival_rate, survived_range
 from hopperpin.sweeps.run import run_sweep
 from hopperpin.sweeps.spec import load_sweep_spec
 

@@ -53,13 +53,9 @@ from hopperpin.exceptions import (
 from hopperpin.params import ControllerParams, GroundParams, GroundProfile, Push, SimParams
 from hopperpin.robot.model import COORDINATE_NAMES, HopperModel, default_urdf_path, load_model
 from hopperpin.run.config import dump_config, load_config
-from hopperpin.run.scenarios import (
-    SCENARIOS,
-    InitialState,
-    RunConfig,
-    check_step_size,
-    get_scenario,
-)
+from hopperpin.run.fields import InitialState
+from hopperpin.run.scenarios import SCENARIOS, RunConfig, get_scenario
+from hopperpin.run.step_size import check_step_size
 
 __version__ = "0.1.0"
 

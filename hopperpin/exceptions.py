@@ -67,7 +67,7 @@ class ConfigError(ParameterError):
 class StiffnessWarning(UserWarning):
     """The physics step is too large for the stiffest contact mode.
 
-    Issued by :func:`hopperpin.run.scenarios.check_step_size`; the message gives
+    Issued by :func:`hopperpin.run.step_size.check_step_size`; the message gives
     the largest step that keeps the rule.
     """
 

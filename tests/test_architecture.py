@@ -75,8 +75,6 @@ OVERSIZE: dict[str, set[str]] = {
     # Seven commands in one module; the parser, with the shared options three times, in one
     # function.
     "cli/__init__.py": {"lines", "build_parser"},
-    # The schema, the override engine, the step-size limits and the catalogue together.
-    "run/scenarios.py": {"lines"},
 }
 
 #: Within the viz package, module -> the viz modules it may import: the scene knows

@@ -14,14 +14,9 @@ import hopperpin.run.config
 from hopperpin import ConfigError, ParameterError, StiffnessWarning, default_urdf_path
 from hopperpin.params import ControllerParams, FlightPlan, GroundParams, SimParams
 from hopperpin.run.config import dump_config, load_config
-from hopperpin.run.scenarios import (
-    SCENARIOS,
-    InitialState,
-    RunConfig,
-    check_step_size,
-    get_scenario,
-    step_size_warning,
-)
+from hopperpin.run.fields import InitialState
+from hopperpin.run.scenarios import SCENARIOS, RunConfig, get_scenario
+from hopperpin.run.step_size import check_step_size, step_size_warning
 
 CONFIGS = Path(__file__).resolve().parent.parent / "configs"
 
@@ -411,7 +406,12 @@ def test_foot_pitch_warning_marks_where_the_foot_starts_to_chatter(dt: float, wa
     1.06e-4 s, inside the measured limit of 1.1e-4 to 1.25e-4 s)."""
     base = get_scenario("drop").with_overrides({"controller.flight_kd": 10.0, "sim.duration": 1.0})
     fine = base.with_overrides({"sim.dt": 2.5e-5, "sim.control_period": 2.5e-5}).run()
-    cfg = base.with_overrides({"sim.dt": dt, "sim.control_period": dt})
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", StiffnessWarning)
+        cfg = base.with_overrides({"sim.dt": dt, "sim.control_period": dt})
+    assert len(caught) == warned  # with_overrides checks the new step itself
+    if warned:
+        assert caught[0].filename == __file__  # the warning points at the caller's line
     message = step_size_warning(cfg)
     assert (message is not None) == warned
     if warned:

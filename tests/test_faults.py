@@ -27,7 +27,8 @@ from hopperpin.engine.sim import simulate
 from hopperpin.files import atomic_write
 from hopperpin.robot.model import HopperModel, default_urdf_path
 from hopperpin.run.config import load_config
-from hopperpin.run.scenarios import InitialState, get_scenario
+from hopperpin.run.fields import InitialState
+from hopperpin.run.scenarios import get_scenario
 
 URDF = default_urdf_path().read_text(encoding="utf-8")
 

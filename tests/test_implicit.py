@@ -20,7 +20,7 @@ from hopperpin import HopperModel, SimParams, get_scenario
 from hopperpin.analysis.metrics import hop_metrics
 from hopperpin.engine.integrators import STEP_LIMITS, StepLimits, check_step_limits
 from hopperpin.params import INTEGRATORS
-from hopperpin.run.scenarios import step_size_warning
+from hopperpin.run.step_size import step_size_warning
 
 IMPLICIT = "linearly_implicit_euler"
 

@@ -12,7 +12,8 @@ import pytest
 from hopperpin import ConfigError, ParameterError, StiffnessWarning, cli
 from hopperpin.params import ControllerParams, FlightPlan, GroundParams, GroundProfile, SimParams
 from hopperpin.run.config import load_config
-from hopperpin.run.scenarios import InitialState, RunConfig, get_scenario
+from hopperpin.run.fields import InitialState
+from hopperpin.run.scenarios import RunConfig, get_scenario
 
 BARE = ("--no-figures", "--no-animation", "--quiet")
 

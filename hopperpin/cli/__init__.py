@@ -740,7 +740,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     except OSError as exc:
         raise InputError(f"--out {out_dir}: {exc.filename}: {exc.strerror}") from exc
     hopper = cfg.load_model()
-    from hopperpin.run.scenarios import step_size_warning
+    from hopperpin.run.step_size import step_size_warning
 
     advice = step_size_warning(cfg, hopper)
     if advice is not None:

@@ -96,7 +96,7 @@ from hopperpin.engine.results import atomic_write
 from hopperpin.exceptions import ModelError, ParameterError, type_name
 from hopperpin.params import GroundParams, GroundProfile, validate_fields
 from hopperpin.robot.model import ACTUATED_JOINTS, BASE_JOINTS, HopperModel
-from hopperpin.run.scenarios import InitialState
+from hopperpin.run.fields import InitialState
 from hopperpin.viz.ground import (
     GROUND_COLOR,
     GROUND_THICKNESS,
@@ -453,7 +453,7 @@ def to_mjcf(
 
     Raises:
         ParameterError: ``dt`` is not a positive finite number, or ``initial`` not an
-            :class:`~hopperpin.run.scenarios.InitialState`.
+            :class:`~hopperpin.run.fields.InitialState`.
         ModelError: The base joints carry a rotation in their placements, so
             they cannot be folded into one body, or a visual shape of the URDF is
             not a box, cylinder or sphere.

@@ -214,7 +214,7 @@ def load_config(path: str | os.PathLike[str]) -> RunConfig:
     The fields are applied by :meth:`RunConfig.with_overrides
     <hopperpin.run.scenarios.RunConfig.with_overrides>`, which also checks the
     step against the stiffest contact mode
-    (:func:`~hopperpin.run.scenarios.check_step_size`) when the file sets the step,
+    (:func:`~hopperpin.run.step_size.check_step_size`) when the file sets the step,
     the integrator, the ground or the model.
 
     Args:

@@ -13,33 +13,28 @@ line's options all go through it, so they take the same values and give the
 same errors. The schema is the parameter objects' own (their field types and
 metadata, :func:`hopperpin.params.validate_fields`).
 
-:func:`check_step_size` warns when the physics step is too large for the
-stiffest contact mode; :meth:`RunConfig.with_overrides` runs it whenever an
-override changes the step, the integrator, the ground or the model.
+The field names and the initial state are :mod:`hopperpin.run.fields`; the check of the
+physics step against the ground, which :meth:`RunConfig.with_overrides` runs whenever an
+override changes the step, the integrator, the ground or the model, is
+:mod:`hopperpin.run.step_size`.
 """
 
 from __future__ import annotations
 
-import functools
 import math
-import numbers
 import os
-import re
-import sys
 import warnings
 from collections.abc import Callable, Mapping
-from dataclasses import asdict, dataclass, field, fields, replace
+from dataclasses import asdict, dataclass, field, replace
 from typing import Any
 
 import numpy as np
 
 from hopperpin.control.base import Controller
 from hopperpin.control.registry import get_controller_kind
-from hopperpin.engine.integrators import STEP_LIMITS, StepLimits
 from hopperpin.engine.results import SimResult
 from hopperpin.engine.sim import simulate
 from hopperpin.exceptions import (
-    ConfigError,
     ModelError,
     ParameterError,
     StiffnessWarning,
@@ -56,11 +51,21 @@ from hopperpin.params import (
     SimParams,
     validate_fields,
 )
-from hopperpin.robot.model import COORDINATE_NAMES, HopperModel, load_model
-from hopperpin.world.contact import ModeRates, mode_rates
-
-#: The paper's initial configuration (Section IV), as x, z, beta, theta1, theta2, theta3.
-PAPER_INITIAL_Q: tuple[float, ...] = (0.0, 0.5, 0.0, math.pi / 6, -math.pi / 3, math.pi / 6)
+from hopperpin.robot.model import HopperModel, load_model
+from hopperpin.run.fields import (
+    _STEP_INPUTS,
+    InitialState,
+    _element,
+    _field_table,
+    _group,
+    _indexed,
+    _override_error,
+    _replaced,
+    _unknown_field,
+    _with_element,
+    as_pushes,
+)
+from hopperpin.run.step_size import check_step_size
 
 #: The controllers' period in the shipped scenarios [s], 10 kHz, the rate the paper's
 #: results are computed at (see ``SimParams.control_period``).
@@ -69,56 +74,6 @@ CONTROL_PERIOD = 1.0e-4
 #: The shipped controller kinds (any kind registered with
 #: :func:`hopperpin.control.registry.register_controller` can be named too).
 CONTROLLERS: tuple[str, ...] = ("hopping", "hold", "zero")
-
-
-_STATE_UNITS = {
-    "q": "[m, m, rad, rad, rad, rad]",
-    "v": "[m/s, m/s, rad/s, rad/s, rad/s, rad/s]",
-}
-
-
-@dataclass(frozen=True)
-class InitialState:
-    """Initial configuration and velocity (paper's order) [m, rad, m/s, rad/s]."""
-
-    q: tuple[float, ...] = PAPER_INITIAL_Q
-    v: tuple[float, ...] = (0.0,) * 6
-
-    def __post_init__(self) -> None:
-        for name in ("q", "v"):
-            object.__setattr__(self, name, self._vector(name, getattr(self, name)))
-
-    def _vector(self, name: str, value: Any) -> tuple[float, ...]:
-        shape = (
-            f"must be an array of 6 numbers ({', '.join(COORDINATE_NAMES)}) {_STATE_UNITS[name]}"
-        )
-
-        def fail(reason: str) -> ParameterError:
-            return ParameterError(
-                f"InitialState.{name} = {format_value(value)}: {reason}",
-                field=name,
-                value=value,
-                reason=reason,
-            )
-
-        if isinstance(value, np.ndarray):
-            value = value.tolist()
-        if not isinstance(value, (list, tuple)):
-            raise fail(f"{shape}, not {type_name(value)}")
-        if len(value) != 6:
-            raise fail(f"{shape}, not {len(value)} values")
-        out = []
-        for i, x in enumerate(value):
-            if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
-                raise fail(f"{shape}; element {i} ({COORDINATE_NAMES[i]}) is {type_name(x)}")
-            try:
-                xf = float(x)
-            except OverflowError:
-                xf = math.inf
-            if not math.isfinite(xf):
-                raise fail(f"{shape}; element {i} ({COORDINATE_NAMES[i]}) is not finite")
-            out.append(xf)
-        return tuple(out)
 
 
 @dataclass(frozen=True)
@@ -411,341 +366,6 @@ class RunConfig:
                 ) from exc
             check_step_size(cfg, hopper, source=source, stacklevel=None)
         return cfg
-
-
-#: Dotted field name -> (group attribute or None, field attribute).
-_FIELDS: dict[str, tuple[str | None, str]] = {
-    "name": (None, "name"),
-    "controller_kind": (None, "controller_kind"),
-    "model.path": (None, "model_path"),
-}
-#: The groups of fields in order; ``controller`` stands for the selected kind's parameters.
-_GROUPS: tuple[tuple[str, type | None], ...] = (
-    ("ground", GroundParams),
-    ("ground.profile", GroundProfile),
-    ("controller", None),
-    ("flight_plan", FlightPlan),
-    ("sim", SimParams),
-    ("initial", InitialState),
-)
-
-
-@functools.lru_cache(maxsize=64)
-def _field_table(controller_params: type) -> dict[str, tuple[str | None, str]]:
-    """Dotted field name -> (group attribute or None, field attribute), with the
-    ``controller.*`` fields of the given parameters class."""
-    table = dict(_FIELDS)
-    for group, cls in _GROUPS:
-        for f in fields(controller_params if cls is None else cls):
-            if f.name != "profile":  # ground.profile is a group of its own
-                table[f"{group}.{f.name}"] = (group, f.name)
-    table["pushes"] = (None, "pushes")
-    return table
-
-
-def _replaced(params: Any, changes: Mapping[str, Any]) -> Any:
-    """``dataclasses.replace(params, **changes)``, its fields then checked as every
-    parameter object's are (a user's dataclass need not check itself)."""
-    new = replace(params, **changes)
-    validate_fields(new)
-    return new
-
-
-#: An element path after an array field's name: ``[0].force[1]``.
-_ELEMENT_PATH = re.compile(r"(?:\[\d+\]|\.[A-Za-z_]\w*)+")
-_ELEMENT_TOKEN = re.compile(r"\[(\d+)\]|\.([A-Za-z_]\w*)")
-
-
-def _group(cfg: RunConfig, group: str) -> Any:
-    """The parameter object of a group: ``"ground.profile"`` is ``cfg.ground.profile``."""
-    obj: Any = cfg
-    for part in group.split("."):
-        obj = getattr(obj, part)
-    return obj
-
-
-def _indexed(
-    name: str, table: Mapping[str, tuple[str | None, str]] | None = None
-) -> tuple[str, list[int | str]]:
-    """An element's name split into its array field and its path (indices, field names)."""
-    table = _field_table(ControllerParams) if table is None else table
-    base, bracket, rest = name.partition("[")
-    path = bracket + rest
-    if base not in table or not _ELEMENT_PATH.fullmatch(path):
-        reason = (
-            _unknown_field(base, table)
-            if base not in table
-            else "an element is named by its indices, from 0, e.g. pushes[0].force[1]"
-        )
-        raise ParameterError(f"{name}: {reason}", field=name, value=name, reason=reason)
-    tokens: list[int | str] = [int(i) if i else attr for i, attr in _ELEMENT_TOKEN.findall(path)]
-    return base, tokens
-
-
-def array_field(name: str) -> str:
-    """The array field an element's name indexes: ``pushes[0].force[1]`` -> ``pushes``.
-
-    Raises:
-        ParameterError: Not an element of a known field.
-    """
-    return _indexed(name)[0]
-
-
-def _step(value: Any, token: int | str, name: str) -> Any:
-    """``value[token]`` (an index) or ``value.token`` (a field), or a ParameterError."""
-    if isinstance(token, int):
-        if not isinstance(value, (tuple, list)):
-            reason = f"{type_name(value)} has no elements to index"
-        elif token >= len(value):
-            reason = f"index {token} is out of range: there are {len(value)} (from 0)"
-        else:
-            return value[token]
-    else:
-        if hasattr(value, "__dataclass_fields__") and token in value.__dataclass_fields__:
-            return getattr(value, token)
-        known = list(getattr(value, "__dataclass_fields__", ()))
-        reason = f"has no field {token}" + (did_you_mean(token, known) if known else "")
-    raise ParameterError(f"{name}: {reason}", field=name, value=None, reason=reason)
-
-
-def _element(value: Any, tokens: list[int | str], name: str) -> Any:
-    for token in tokens:
-        value = _step(value, token, name)
-    return value
-
-
-def _with_element(value: Any, tokens: list[int | str], new: Any, name: str) -> Any:
-    """A copy of ``value`` with the element at ``tokens`` replaced by ``new``."""
-    if not tokens:
-        return new
-    token, rest = tokens[0], tokens[1:]
-    inner = _with_element(_step(value, token, name), rest, new, name)
-    if isinstance(token, int):
-        items = list(value)
-        items[token] = inner
-        return tuple(items)
-    return replace(value, **{token: inner})
-
-
-def as_pushes(value: Any) -> tuple[Push, ...]:
-    """``value``, a list of :class:`~hopperpin.params.Push` or of mappings of their fields,
-    as a tuple of Push.
-
-    Raises:
-        ParameterError: Not a list, an entry that is neither, an unknown key or a bad
-            value; ``field`` names the entry and its field, e.g. ``pushes[1].duration``.
-    """
-
-    def fail(name: str, bad: Any, reason: str) -> ParameterError:
-        return ParameterError(
-            f"{name} = {format_value(bad)}: {reason}", field=name, value=bad, reason=reason
-        )
-
-    if isinstance(value, (Push, Mapping)) or not isinstance(value, (list, tuple)):
-        raise fail("pushes", value, f"must be a list of pushes, not {type_name(value)}")
-    known = [f.name for f in fields(Push)]
-    out = []
-    for i, item in enumerate(value):
-        name = f"pushes[{i}]"
-        if isinstance(item, Push):
-            out.append(item)
-            continue
-        if not isinstance(item, Mapping):
-            raise fail(
-                name, item, f"must be a Push or a table of its fields, not {type_name(item)}"
-            )
-        for key in item:
-            if key not in known:
-                reason = "unknown field of a push" + did_you_mean(
-                    str(key), known, listing="fields: " + ", ".join(known)
-                )
-                raise fail(f"{name}.{key}", item[key], reason)
-        try:
-            out.append(Push(**item))
-        except ParameterError as exc:
-            raise fail(f"{name}.{exc.field}", exc.value, exc.reason or str(exc)) from None
-    return tuple(out)
-
-
-#: Fields that are gone, and what to give instead.
-_RENAMED = {
-    "sim.control_decimation": (
-        "is no longer a field: give sim.control_period, the control period in seconds "
-        "(control_decimation times sim.dt)"
-    ),
-}
-
-#: Overrides after which the step-size check runs: these groups and fields.
-_STEP_INPUTS = frozenset({"ground", "sim.dt", "sim.integrator", "model.path"})
-
-
-def _unknown_field(name: str, table: Mapping[str, Any] | None = None) -> str:
-    """Why ``name`` is not a field, with the closest field name (of ``table``: by default
-    the fields with the hopping controller's)."""
-    known = _field_table(ControllerParams) if table is None else table
-    if name in _RENAMED:
-        return _RENAMED[name]
-    group, dot, _ = name.partition(".")
-    in_group = [n for n in known if n.startswith(group + ".")]
-    if dot and in_group:
-        leaves = [n.partition(".")[2] for n in in_group]
-        return f"unknown field of {group}" + did_you_mean(
-            name, in_group, listing="fields of " + group + ": " + ", ".join(leaves)
-        )
-    if in_group:
-        return f"{name} is a group of fields, not one; give one of them, e.g. {in_group[0]}"
-    prefixes = [n.partition(".")[0] for n in known]
-    shown = dict.fromkeys(
-        n if prefixes.count(n.partition(".")[0]) == 1 else n.partition(".")[0] + ".*" for n in known
-    )
-    return "unknown field" + did_you_mean(name, known, listing="fields: " + ", ".join(shown))
-
-
-def _override_error(field: str, value: Any, reason: str, source: str | None) -> ParameterError:
-    """``<field> = <value>: <reason>``, as a ConfigError naming ``source`` if given."""
-    message = f"{field} = {format_value(value)}: {reason}"
-    if source is None:
-        return ParameterError(message, field=field, value=value, reason=reason)
-    return ConfigError(f"{source}: {message}", path=source, field=field, value=value, reason=reason)
-
-
-# --------------------------------------------------------------------------- step size
-def step_size_warning(cfg: RunConfig, hopper: HopperModel | None = None) -> str | None:
-    """The text of :func:`check_step_size`'s warning for ``cfg``, or ``None`` if the step is fine.
-
-    The command line prints it as one line; :func:`check_step_size` issues it as
-    a :class:`~hopperpin.exceptions.StiffnessWarning`.
-    """
-    limits = STEP_LIMITS[cfg.sim.integrator]
-    if not limits.any:
-        return None
-    hopper = hopper or cfg.load_model()
-    m = hopper.link_masses["foot"]
-    (foot_mass, (cx, cz)), foot_inertia = (
-        hopper.link_centres()[0],
-        hopper.link_rotational_inertias()[0],
-    )
-    d_heel, d_toe = (float(d) for d in hopper.contact_points_in_foot()[:, 0])
-    # The ankle's damping is the shipped controllers' PD (controller.flight_kd); a kind
-    # of the user's without that field adds none of its own that is known here.
-    rates = mode_rates(
-        cfg.ground,
-        m,
-        foot_inertia + foot_mass * (cx * cx + cz * cz),
-        (d_heel, d_toe),
-        float(getattr(cfg.controller, "flight_kd", 0.0)),
-    )
-    dt = cfg.sim.dt
-    problems = _ground_mode_problems(dt, limits, rates)
-    pitch_rate, limit = rates.foot_pitch, limits.foot_pitch
-    if limit is not None and dt * pitch_rate > limit:
-        problems.append(
-            (
-                limit / pitch_rate,
-                f"foot pitch mode: dt * (K_d + D_n (d_heel^2 + d_toe^2)) / I_foot = "
-                f"{dt * pitch_rate:.3g} > {limit} "
-                f"(the {cfg.sim.integrator} step's stability limit)",
-            )
-        )
-    if not problems:
-        return None
-    advice = min(p[0] for p in problems)
-    return (
-        f"sim.dt = {dt!r} s is too large for the ground on a {m:g} kg foot: "
-        + "; ".join(p[1] for p in problems)
-        + f". The results may be inaccurate or diverge; use sim.dt <= {advice:.3g} s."
-    )
-
-
-def _ground_mode_problems(
-    dt: float, limits: StepLimits, rates: ModeRates
-) -> list[tuple[float, str]]:
-    """(largest dt, text) of each ground mode whose rate times dt exceeds the scheme's limit."""
-    problems = []
-    for label, omega, rate, ks, ds in (
-        ("normal", rates.normal_omega, rates.normal_damping_rate, "K_n", "D_n"),
-        ("tangential", rates.tangential_omega, rates.tangential_damping_rate, "K_t", "D_t"),
-    ):
-        largest = min(
-            limits.omega / omega if limits.omega is not None and omega > 0 else math.inf,
-            limits.damping_rate / rate if limits.damping_rate is not None else math.inf,
-        )
-        if limits.omega is not None and dt * omega > limits.omega:
-            unstable = limits.omega_unstable is not None and dt * omega >= limits.omega_unstable
-            problems.append(
-                (
-                    largest,
-                    f"{label} contact mode: dt * sqrt({ks} / m_foot) = {dt * omega:.3g} "
-                    f"> {limits.omega}"
-                    + (f" (unstable above {limits.omega_unstable:g})" if unstable else ""),
-                )
-            )
-        if limits.damping_rate is not None and dt * rate > limits.damping_rate:
-            problems.append(
-                (
-                    largest,
-                    f"{label} ground damping: dt * {ds} / m_foot = {dt * rate:.3g} "
-                    f"> {limits.damping_rate}",
-                )
-            )
-    return problems
-
-
-def check_step_size(
-    cfg: RunConfig,
-    hopper: HopperModel | None = None,
-    *,
-    source: str | None = None,
-    stacklevel: int | None = 1,
-) -> None:
-    """Warn if ``cfg.sim.dt`` is too large for the stiffest contact mode.
-
-    While a foot point is on the ground, the foot (mass m_foot, the lightest
-    body the ground pushes on) sits on the ground's spring and damper: a mode
-    of frequency omega = sqrt(K / m_foot) and damping rate D / m_foot, in the
-    normal (K_n, D_n) and the tangential (K_t, D_t) direction. Semi-implicit
-    Euler is stable for dt * omega < 2; for accuracy the rule is
-    dt * omega <= 0.5 and dt * D / m_foot <= 1. The stance's fastest mode is the
-    foot pitching about the ankle (inertia I_foot about it) against the ankle's
-    damping K_d (``controller.flight_kd``) and the ground dampers at the heel and
-    toe: its rate (K_d + D_n (d_heel^2 + d_toe^2)) / I_foot times dt must stay
-    under the integrator's limit. The rates are the ground law's
-    (:func:`hopperpin.world.contact.mode_rates`), the limits each scheme's
-    (:data:`hopperpin.engine.integrators.STEP_LIMITS`); the linearly implicit
-    integrator has none (it treats these modes implicitly), so no warning is given
-    for it.
-
-    Args:
-        cfg: The run configuration.
-        hopper: Its model (for m_foot); loaded from ``cfg`` if ``None``.
-        source: What the message names as the origin (a file), if anything.
-        stacklevel: Which frame the warning points at: 1 is the caller of this
-            function, 2 its caller, and so on; ``None``: the first caller
-            outside hopperpin.
-
-    Warns:
-        StiffnessWarning: The rule is broken; the message gives the largest
-            dt that keeps it.
-    """
-    message = step_size_warning(cfg, hopper)
-    if message is None:
-        return
-    if stacklevel is None:
-        stacklevel = _first_outside_package()
-    where = f"{source}: " if source else ""
-    warnings.warn(where + message, StiffnessWarning, stacklevel=stacklevel + 1)
-
-
-def _first_outside_package() -> int:
-    """The stacklevel, counted from the caller of this function's caller, of the first
-    frame outside the hopperpin package."""
-    package = os.path.dirname(os.path.abspath(__file__)) + os.sep
-    frame = sys._getframe(2)
-    level = 1
-    while frame is not None and os.path.abspath(frame.f_code.co_filename).startswith(package):
-        frame = frame.f_back
-        level += 1
-    return level
 
 
 def _paper() -> RunConfig:

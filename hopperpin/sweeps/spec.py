@@ -65,7 +65,8 @@ from typing import Any
 
 from hopperpin.exceptions import ParameterError, StiffnessWarning, did_you_mean, type_name
 from hopperpin.run.config import load_config, read_toml
-from hopperpin.run.scenarios import RunConfig, array_field, get_scenario
+from hopperpin.run.fields import array_field
+from hopperpin.run.scenarios import RunConfig, get_scenario
 from hopperpin.sweeps.axes import Axis, _error, _is_number, _mode_axes
 
 # Axis, with the axis kinds, is the spec's too: the type of SweepSpec.axes.
