@@ -14,10 +14,11 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any, get_type_hints
 
+from hopperpin import seam
 from hopperpin.exceptions import ParameterError, did_you_mean, format_value, type_name
 
-#: Time-stepping schemes of :class:`SimParams`.
-INTEGRATORS: tuple[str, ...] = ("semi_implicit_euler", "linearly_implicit_euler", "midpoint")
+#: Time-stepping schemes of :class:`SimParams` (declared in :mod:`hopperpin.seam`).
+INTEGRATORS: tuple[str, ...] = seam.INTEGRATORS
 
 #: Relative tolerance on ``SimParams.control_period`` being a whole multiple of ``dt``.
 CONTROL_PERIOD_RTOL = 1e-9
@@ -213,8 +214,8 @@ class GroundProfile:
         object.__setattr__(self, "steps", steps)
 
 
-#: The phases a push can be timed by (:class:`Push`).
-PUSH_PHASES: tuple[str, ...] = ("flight", "compression", "decompression")
+#: The phases a push can be timed by (:class:`Push`; declared in :mod:`hopperpin.seam`).
+PUSH_PHASES: tuple[str, ...] = seam.PUSH_PHASES
 
 
 @dataclass(frozen=True)

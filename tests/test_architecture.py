@@ -27,7 +27,7 @@ PACKAGE = Path(hopperpin.__file__).parent
 #: beside them are the foundations every layer may use. A module imports only from the
 #: layers below its own and from its own folder; ``UPWARD`` lists the exceptions.
 LAYERS: list[tuple[str, str]] = [
-    ("foundations", "the flat modules: errors, safe files, memory checks, parameters"),
+    ("foundations", "the flat modules: errors, safe files, memory checks, the seam, parameters"),
     ("robot", "the model from the URDF, its dynamics, the leg chain, the ZMP"),
     ("world", "the ground contact law, the ground's shape, the pushes"),
     ("control", "the controllers, what they sense, and their registry"),
@@ -47,7 +47,8 @@ FOUNDATIONS: dict[str, set[str]] = {
     "exceptions": set(),
     "files": set(),
     "memory": {"exceptions"},
-    "params": {"exceptions"},
+    "params": {"exceptions", "seam"},
+    "seam": set(),
 }
 #: At most this many modules flat in hopperpin/ (``__init__`` and ``__main__`` included).
 MAX_FLAT_MODULES = 12

@@ -27,17 +27,21 @@ from typing import Protocol, runtime_checkable
 
 import numpy as np
 
+from hopperpin import seam
 from hopperpin.exceptions import ParameterError
 
 
 class Phase(IntEnum):
-    """Phase of the hopping cycle (Section III)."""
+    """Phase of the hopping cycle (Section III; the codes of :data:`hopperpin.seam.PHASES`)."""
 
     FLIGHT = 0
     COMPRESSION = 1
     """Stance while the point mass descends, with stiffness K_s1."""
     DECOMPRESSION = 2
     """Stance once the point mass rises, with stiffness K_s2."""
+
+
+seam.check_codes(Phase, "PHASES")
 
 
 @runtime_checkable

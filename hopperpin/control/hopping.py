@@ -28,6 +28,7 @@ import math
 
 import numpy as np
 
+from hopperpin import seam
 from hopperpin.control.base import Phase
 from hopperpin.control.sensing import LegSensor, leg_inverse_kinematics
 from hopperpin.exceptions import ParameterError
@@ -36,40 +37,15 @@ from hopperpin.robot.dynamics import flight_joint_torques
 from hopperpin.robot.model import HopperModel
 from hopperpin.world.terrain import Terrain
 
-#: Time step of the finite differences that give the flight reference's rates [s].
-_REFERENCE_STEP = 1e-3
+#: Time step of the finite differences that give the flight reference's rates [s]
+#: (:data:`hopperpin.seam.REFERENCE_STEP`).
+_REFERENCE_STEP = seam.REFERENCE_STEP
 
 
-#: What the controller remembers between calls, by name (the compiled engine's
-#: ``HoppingMemory``): :meth:`HoppingController.memory` and ``set_memory``.
-MEMORY_FIELDS: tuple[str, ...] = (
-    "phase",
-    "hops",
-    "armed",
-    "stance_duration",
-    "touchdown_time",
-    "touchdown_x",
-    "last_mean_speed",
-    "decompression_stiffness",
-    "placement_offset",
-    "stance_impulse",
-    "impulse_target",
-    "last_time",
-    "flight_start",
-    "angle0",
-    "length0",
-    "com0_x",
-    "com0_z",
-    "com_velocity0_x",
-    "com_velocity0_z",
-    "hip_offset_x",
-    "hip_offset_z",
-    "touchdown_eta",
-    "touchdown_hip_x",
-    "touchdown_hip_z",
-    "swing_time",
-    "foothold_z",
-)
+#: What the controller remembers between calls, by name, in the compiled engine's order
+#: (:data:`hopperpin.seam.COMPILED_CONTROLLERS`, ``hopping``): :meth:`HoppingController.memory`
+#: and ``set_memory``.
+MEMORY_FIELDS: tuple[str, ...] = seam.memory_fields("hopping")
 #: The memory's times [s] and world x positions [m], which shift with a state shifted in
 #: time or along the ground (the rest is invariant).
 MEMORY_TIMES: tuple[str, ...] = ("touchdown_time", "last_time", "flight_start", "touchdown_eta")

@@ -25,66 +25,60 @@ divides by zddot + g, which vanishes when the leg carries no force. So:
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, fields
 from typing import Any
 
 import numpy as np
 
+from hopperpin import seam
 from hopperpin.control.base import Phase
 from hopperpin.robot.chain import Chain, hip_acceleration
 from hopperpin.robot.model import HopperModel
 from hopperpin.robot.zmp import center_of_pressure_at, point_mass_zmp_at
 
 
-def _field(unit: str, doc: str) -> Any:
-    return field(metadata={"unit": unit, "doc": doc})
-
-
 @dataclass(frozen=True)
 class Hop:
-    """One hop cycle, from a touchdown to the next (see the module docstring); every
-    field's unit and meaning are in its metadata (``dataclasses.fields``)."""
+    """One hop cycle, from a touchdown to the next (see the module docstring): the fields
+    of :data:`HOP_FIELDS`, in order, where each one's unit and meaning are."""
 
-    index: int = _field("", "hop number, from 1")
-    touchdown_time: float = _field("s", "time of the touchdown that starts the cycle")
-    liftoff_time: float = _field("s", "time of the lift-off")
-    next_touchdown_time: float = _field("s", "time of the touchdown that ends the cycle")
-    stance_duration: float = _field("s", "lift-off - touchdown")
-    flight_duration: float = _field("s", "next touchdown - lift-off")
-    apex_time: float = _field("s", "time of the flight's apex, hip zdot = 0, in the step")
-    apex_height: float = _field("m", "highest hip height over the flight")
-    apex_speed: float = _field("m/s", "forward speed of the hip at the apex")
-    stride_length: float = _field("m", "hip advance from this touchdown to the next")
-    mean_speed: float = _field("m/s", "stride_length / cycle time")
-    beta_at_touchdown: float = _field("rad", "foot angle at touchdown")
-    zmp_cop_min: float = _field("m", "lowest centre of pressure, from the ankle")
-    zmp_cop_max: float = _field("m", "highest centre of pressure, from the ankle")
-    zmp_point_mass_min: float = _field("m", "lowest eq. (22) ZMP, from the ankle")
-    zmp_point_mass_max: float = _field("m", "highest eq. (22) ZMP, from the ankle")
-    cop_margin: float = _field(
-        "m", "least distance of the CoP inside the foot, both points bearing"
-    )
-    point_mass_margin: float = _field("m", "least distance of eq. (22) inside the foot, < 0 off")
-    point_mass_inside_after: float = _field(
-        "s", "time after touchdown from which eq. (22) stays inside the foot (0: always)"
-    )
-    zmp_travel: float = _field("m", "CoP travel, least squares line, > 0 heel to toe")
-    point_mass_travel: float = _field("m", "eq. (22) travel from point_mass_inside_after")
-    peak_torque_ankle: float = _field("N m", "largest |tau| of the ankle over the cycle")
-    peak_torque_knee: float = _field("N m", "largest |tau| of the knee over the cycle")
-    peak_torque_hip: float = _field("N m", "largest |tau| of the hip over the cycle")
+    index: int
+    touchdown_time: float
+    liftoff_time: float
+    next_touchdown_time: float
+    stance_duration: float
+    flight_duration: float
+    apex_time: float
+    apex_height: float
+    apex_speed: float
+    stride_length: float
+    mean_speed: float
+    beta_at_touchdown: float
+    zmp_cop_min: float
+    zmp_cop_max: float
+    zmp_point_mass_min: float
+    zmp_point_mass_max: float
+    cop_margin: float
+    point_mass_margin: float
+    point_mass_inside_after: float
+    zmp_travel: float
+    point_mass_travel: float
+    peak_torque_ankle: float
+    peak_torque_knee: float
+    peak_torque_hip: float
 
 
-#: The fields of a hop record, in order, as (name, unit, description).
-HOP_FIELDS: tuple[tuple[str, str, str], ...] = tuple(
-    (f.name, f.metadata["unit"], f.metadata["doc"]) for f in fields(Hop)
-)
+#: The fields of a hop record, in order, as (name, unit, description)
+#: (:data:`hopperpin.seam.HOP_FIELDS`, which the compiled engine records by too).
+HOP_FIELDS: tuple[tuple[str, str, str], ...] = seam.HOP_FIELDS
+if tuple(f.name for f in fields(Hop)) != tuple(name for name, _, _ in HOP_FIELDS):
+    raise RuntimeError("hopperpin.engine.hops.Hop's fields differ from hopperpin/seam.py's")
 #: A hop record as a numpy structured dtype (how results store them).
 HOP_DTYPE = np.dtype([(name, "i8" if name == "index" else "f8") for name, _, _ in HOP_FIELDS])
 
 
-#: The hop figures' default load fraction (see the module docstring).
-LOAD_FRACTION = 0.1
+#: The hop figures' default load fraction (see the module docstring; :mod:`hopperpin.seam`).
+LOAD_FRACTION = seam.LOAD_FRACTION
 
 
 class _LineFit:
@@ -253,32 +247,34 @@ class HopRecorder:
             inside_after = 0.0
         else:
             inside_after = c.pm_inside_since - c.t
-        self.hops.append(
-            (
-                len(self.hops) + 1,
-                c.t,
-                c.liftoff,
-                t,
-                c.liftoff - c.t,
-                t - c.liftoff,
-                c.apex_time,
-                _finite_or_nan(c.apex_height),
-                c.apex_speed,
-                stride,
-                stride / (t - c.t),
-                c.beta,
-                _finite_or_nan(c.cop_min),
-                _finite_or_nan(c.cop_max),
-                _finite_or_nan(c.pm_min),
-                _finite_or_nan(c.pm_max),
-                _finite_or_nan(c.cop_margin),
-                _finite_or_nan(c.pm_margin),
-                inside_after,
-                c.cop_fit.travel(),
-                c.pm_fit.travel(),
-                *c.peak,
-            )
-        )
+        peak = c.peak
+        row = {
+            "index": len(self.hops) + 1,
+            "touchdown_time": c.t,
+            "liftoff_time": c.liftoff,
+            "next_touchdown_time": t,
+            "stance_duration": c.liftoff - c.t,
+            "flight_duration": t - c.liftoff,
+            "apex_time": c.apex_time,
+            "apex_height": _finite_or_nan(c.apex_height),
+            "apex_speed": c.apex_speed,
+            "stride_length": stride,
+            "mean_speed": stride / (t - c.t),
+            "beta_at_touchdown": c.beta,
+            "zmp_cop_min": _finite_or_nan(c.cop_min),
+            "zmp_cop_max": _finite_or_nan(c.cop_max),
+            "zmp_point_mass_min": _finite_or_nan(c.pm_min),
+            "zmp_point_mass_max": _finite_or_nan(c.pm_max),
+            "cop_margin": _finite_or_nan(c.cop_margin),
+            "point_mass_margin": _finite_or_nan(c.pm_margin),
+            "point_mass_inside_after": inside_after,
+            "zmp_travel": c.cop_fit.travel(),
+            "point_mass_travel": c.pm_fit.travel(),
+            "peak_torque_ankle": peak[0],
+            "peak_torque_knee": peak[1],
+            "peak_torque_hip": peak[2],
+        }
+        self.hops.append(tuple(row[name] for name, _, _ in HOP_FIELDS))
 
     def record(self) -> np.ndarray:
         """The complete hop cycles so far, as an array of :data:`HOP_DTYPE`."""

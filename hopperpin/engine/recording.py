@@ -35,6 +35,7 @@ from typing import Any
 
 import numpy as np
 
+from hopperpin import seam
 from hopperpin.control.base import Controller
 from hopperpin.control.hopping import HoppingController
 from hopperpin.engine.derived import add_derived_channels, mechanical_energy
@@ -43,12 +44,12 @@ from hopperpin.exceptions import ParameterError
 from hopperpin.params import GroundParams, Push, SimParams
 from hopperpin.robot.model import HopperModel
 
-#: A speed [m/s, rad/s] no motion of the hopper comes near (hopping stays under ~30); only
-#: a numerical instability reaches it.
-BLOWUP_SPEED = 1.0e3
-#: Contact work on the robot beyond the ground's stored energy, by more than this [J], is
-#: energy the discrete contact law created: a numerical instability.
-ENERGY_SLACK = 1.0
+#: The shared constants of the checks (declared, with their reasons, in
+#: :mod:`hopperpin.seam`, which the compiled engine reads too).
+BLOWUP_SPEED = seam.BLOWUP_SPEED
+ENERGY_SLACK = seam.ENERGY_SLACK
+EVENT_TOLERANCE = seam.EVENT_TOLERANCE
+EVENT_ITERATIONS = seam.EVENT_ITERATIONS
 
 #: Energy the robot gained beyond the work done on it, as a fraction of its initial energy
 #: plus the actuators' and pushes' work, above which a fall is a divergence (with at least
@@ -56,38 +57,16 @@ ENERGY_SLACK = 1.0
 #: contact's stability limit misses it by several times that.
 LEDGER_SLACK = 0.1
 
-#: A controller's event inside a step is located to this fraction of the step (the Illinois
-#: variant of regula falsi; at most ``EVENT_ITERATIONS`` trial steps).
-EVENT_TOLERANCE = 1e-6
-EVENT_ITERATIONS = 12
+#: Channels the stepping loop records, in log order (:data:`hopperpin.seam.LOOP_CHANNELS`);
+#: the others are derived after the run.
+LOOP_CHANNELS: tuple[str, ...] = tuple(c.name for c in seam.LOOP_CHANNELS)
 
-#: Channels the stepping loop records; the others are derived after the run.
-LOOP_CHANNELS = (
-    "t",
-    "q",
-    "v",
-    "a",
-    "tau",
-    "contact_force",
-    "contact_impulse",
-    "ground",
-    "contact_normal",
-    "contact_mode",
-    "phase",
-    "spring_force",
-    "spring_stiffness",
-    "push_force",
-    "push_impulse",
-    "actuator_work",
-    "contact_work",
-    "push_work",
-)
-
-STATUS_NAMES = ("completed", "fell", "diverged", "interrupted")
+#: How a run ended, by code (:data:`hopperpin.seam.STATUSES`).
+STATUS_NAMES: tuple[str, ...] = seam.STATUSES
 
 
 class Cause(IntEnum):
-    """Why a run stopped (the compiled engine's codes, ``src/engine/engine.hpp``)."""
+    """Why a run stopped (the codes of :data:`hopperpin.seam.CAUSES`, both engines')."""
 
     NONE = 0
     NON_FINITE_TORQUE = 1
@@ -102,6 +81,19 @@ class Cause(IntEnum):
     APEX = 10
     #: A fall whose energy ledger does not close, found by :func:`audit_fall` in Python.
     LEDGER = 11
+
+
+class EventKind(IntEnum):
+    """What a contact event is (the codes of :data:`hopperpin.seam.EVENT_KINDS`)."""
+
+    TOUCHDOWN = 0
+    """A foot point starts to bear (its mode leaves free)."""
+    LIFT_OFF = 1
+    """A foot point stops bearing (its mode becomes free)."""
+
+
+seam.check_codes(Cause, "CAUSES")
+seam.check_codes(EventKind, "EVENT_KINDS")
 
 
 @dataclass(frozen=True)

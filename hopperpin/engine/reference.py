@@ -36,6 +36,7 @@ from hopperpin.engine.recording import (
     EVENT_TOLERANCE,
     LOOP_CHANNELS,
     Cause,
+    EventKind,
     HopperState,
     Stop,
     interpolate_state,
@@ -405,7 +406,8 @@ class ReferenceHopper:
                 for i in range(2):
                     now = modes[i] != ContactMode.FREE
                     if now != (prev[i] != ContactMode.FREE):
-                        self.events.append((self.t, i, 0 if now else 1))
+                        kind = EventKind.TOUCHDOWN if now else EventKind.LIFT_OFF
+                        self.events.append((self.t, i, int(kind)))
                     prev[i] = modes[i]
                 if self.check_after_step() or self._observe(before):
                     break

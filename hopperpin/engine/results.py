@@ -32,6 +32,7 @@ from typing import Any
 
 import numpy as np
 
+from hopperpin import seam
 from hopperpin.engine.hops import HOP_DTYPE
 from hopperpin.exceptions import ParameterError, ResultsFormatError
 from hopperpin.files import atomic_write, json_default
@@ -48,77 +49,13 @@ from hopperpin.robot.model import HopperModel, load_model
 #: Version of the ``.npz`` layout; bumped whenever a channel changes meaning.
 FORMAT_VERSION = 2
 
-#: Run outcomes.
-STATUSES = ("completed", "fell", "diverged", "interrupted")
+#: Run outcomes (declared in :mod:`hopperpin.seam`).
+STATUSES: tuple[str, ...] = seam.STATUSES
 
-#: Every logged channel, as name -> (shape after the sample axis, dtype, unit, description).
-#: "the step" is the physics step that ends at t[k] (see the module docstring).
-CHANNELS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
-    "t": ((), "f8", "s", "time of the sample (t0 + k log_every dt)"),
-    "q": ((6,), "f8", "m, rad", "configuration (x, z, beta, theta1, theta2, theta3) at t"),
-    "v": ((6,), "f8", "m/s, rad/s", "velocity at t"),
-    "a": (
-        (6,),
-        "f8",
-        "m/s^2, rad/s^2",
-        "acceleration over the step (the scheme's; in a step split by a controller event,"
-        " over its second part); 0 at sample 0",
-    ),
-    "tau": (
-        (3,),
-        "f8",
-        "N m",
-        "joint torques (ankle, knee, hip) applied over the step (from the event on, in a step"
-        " split by a controller event)",
-    ),
-    "contact_force": (
-        (2, 2),
-        "f8",
-        "N",
-        "[heel, toe] x [f_x, f_z] on the foot, world frame, over the step (in a step split by"
-        " a controller event, the mean over its two parts, so that f dt is the step's"
-        " impulse); 0 at sample 0",
-    ),
-    "contact_impulse": (
-        (2, 2),
-        "f8",
-        "N s",
-        "time integral of the contact force from t0 to t, over every step",
-    ),
-    "ground": (
-        (2, 2),
-        "f8",
-        "m",
-        "[heel, toe] x [x_g, z_g] ground displacements set by the contact law over the step,"
-        " along each point's ground tangent and normal (world x, z on flat ground)",
-    ),
-    "contact_normal": (
-        (2, 2),
-        "f8",
-        "1",
-        "[heel, toe] x [n_x, n_z] the ground's outward unit normal the law acted along over"
-        " the step ((0, 1) on flat ground)",
-    ),
-    "contact_mode": (
-        (2,),
-        "i1",
-        "",
-        "[heel, toe] ContactMode over the step (0 free, 1 stick, 2 slip)",
-    ),
-    "phase": (
-        (),
-        "i1",
-        "",
-        "controller phase over the step (0 flight, 1 compression, 2 decompression)",
-    ),
-    "spring_force": (
-        (2,),
-        "f8",
-        "N",
-        "virtual leg spring force (x, z) on the hip, eq. (26) with the preload, as aimed"
-        " by the stance law, held over the step",
-    ),
-    "spring_stiffness": ((), "f8", "N/m", "virtual spring stiffness in use (0 in flight)"),
+#: The channels computed from the loop's samples after the run
+#: (:mod:`hopperpin.engine.derived`), as name -> (shape after the sample axis, dtype, unit,
+#: description).
+DERIVED_CHANNELS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
     "hip": ((2,), "f8", "m", "hip position (x, z) at t"),
     "hip_velocity": ((2,), "f8", "m/s", "hip velocity (x, z) at t"),
     "hip_acceleration": ((2,), "f8", "m/s^2", "hip acceleration (x, z) from q, v and a"),
@@ -141,32 +78,15 @@ CHANNELS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
     "kinetic_energy": ((), "f8", "J", "kinetic energy T, eq. (14), at t"),
     "potential_energy": ((), "f8", "J", "potential energy V, eq. (15), at t"),
     "ground_energy": ((), "f8", "J", "elastic energy stored in the ground springs"),
-    "actuator_work": (
-        (),
-        "f8",
-        "J",
-        "work done by the joint torques from t0 to t (mid-step velocity)",
-    ),
-    "push_force": (
-        (2,),
-        "f8",
-        "N",
-        "(f_x, f_z) of the pushes on the body's centre of mass over the step, world frame"
-        " (the mean over a split step's two parts)",
-    ),
-    "push_impulse": (
-        (2,),
-        "f8",
-        "N s",
-        "time integral of push_force from t0 to t, over every step",
-    ),
-    "push_work": ((), "f8", "J", "work done by the pushes from t0 to t (mid-step velocity)"),
-    "contact_work": (
-        (),
-        "f8",
-        "J",
-        "work done by the contact forces on the robot from t0 to t (mid-step velocity)",
-    ),
+}
+
+#: Every logged channel, as name -> (shape after the sample axis, dtype, unit, description):
+#: the loop's (:data:`hopperpin.seam.LOOP_CHANNELS`, which both engines record), then the
+#: derived ones. "the step" is the physics step that ends at t[k] (see the module
+#: docstring).
+CHANNELS: dict[str, tuple[tuple[int, ...], str, str, str]] = {
+    **{c.name: (c.shape, c.dtype, c.unit, c.description) for c in seam.LOOP_CHANNELS},
+    **DERIVED_CHANNELS,
 }
 
 #: The first bytes of a zip archive (an ``.npz``; the second one is an empty archive).

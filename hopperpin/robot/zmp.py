@@ -23,9 +23,11 @@ import math
 
 import numpy as np
 
+from hopperpin import seam
+
 #: The total load on the sole [N] below which the foot counts as unloaded, with no centre
-#: of pressure.
-MIN_NORMAL_FORCE = 1e-9
+#: of pressure (declared in :mod:`hopperpin.seam`).
+MIN_NORMAL_FORCE = seam.MIN_NORMAL_FORCE
 
 
 def center_of_pressure(

@@ -37,11 +37,12 @@ from enum import IntEnum
 
 import numpy as np
 
+from hopperpin import seam
 from hopperpin.params import GroundParams
 
 
 class ContactMode(IntEnum):
-    """What a foot point is doing."""
+    """What a foot point is doing (the codes of :data:`hopperpin.seam.CONTACT_MODES`)."""
 
     FREE = 0
     """Above the ground surface, or touching with no force."""
@@ -49,6 +50,9 @@ class ContactMode(IntEnum):
     """Pressing on the ground; the tangential spring holds (eq. (3), third case)."""
     SLIP = 2
     """Pressing on the ground and sliding at the Coulomb bound (eq. (3), first two cases)."""
+
+
+seam.check_codes(ContactMode, "CONTACT_MODES")
 
 
 @dataclass(frozen=True)

@@ -31,7 +31,7 @@ class PushSchedule:
     def __init__(self, pushes: Sequence[Push]) -> None:
         self.pushes = tuple(pushes)
         self.starts = [math.nan if p.start is None else float(p.start) for p in self.pushes]
-        self._entries = [0, 0, 0]
+        self._entries = [0] * len(PUSH_PHASES)
         self._phase: int | None = None
 
     def __bool__(self) -> bool:
@@ -41,7 +41,7 @@ class PushSchedule:
         """The controller's phase after a call at t: an entry into a phase starts the pushes
         timed by that entry (hop k's flight is the k-th flight after the drop's)."""
         previous, self._phase = self._phase, phase
-        if previous is None or phase == previous or not 0 <= phase < 3:
+        if previous is None or phase == previous or not 0 <= phase < len(PUSH_PHASES):
             return
         self._entries[phase] += 1
         for i, p in enumerate(self.pushes):

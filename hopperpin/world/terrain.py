@@ -29,10 +29,12 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hopperpin import seam
 from hopperpin.params import GroundProfile
 
-#: Segments within this x distance of a point are searched for its feature [m].
-SEARCH_MARGIN = 0.05
+#: Segments within this x distance of a point are searched for its feature [m] (declared
+#: in :mod:`hopperpin.seam`).
+SEARCH_MARGIN = seam.SEARCH_MARGIN
 
 
 def polyline(profile: GroundProfile) -> tuple[tuple[float, ...], tuple[float, ...]]:

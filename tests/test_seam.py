@@ -1,0 +1,97 @@
+"""The seam between the engines, declared once (hopperpin/seam.py), and what reads it."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from enum import IntEnum
+from pathlib import Path
+
+import pytest
+
+from hopperpin import params, seam
+from hopperpin.control.base import Phase
+from hopperpin.control.hopping import MEMORY_FIELDS
+from hopperpin.engine import hops, recording, results
+from hopperpin.world.contact import ContactMode
+
+SEAM = Path(seam.__file__)
+
+
+def test_the_script_writes_the_header_with_the_standard_library_alone(tmp_path: Path) -> None:
+    out = tmp_path / "generated" / "seam.hpp"
+    # -S: no site-packages (the build runs it before anything is installed).
+    subprocess.run([sys.executable, "-S", "-I", str(SEAM), str(out)], check=True)
+    text = out.read_text(encoding="utf-8")
+    assert text == seam.header()
+    assert "#define HOPPERPIN_LOOP_CHANNELS(X)" in text
+    assert "  X(contact_mode, int8_t, 2) \\" in text
+    assert "enum Integrator : int { kSemiImplicitEuler = 0, kLinearlyImplicitEuler = 1," in text
+    assert "inline constexpr double kEventTolerance = 1e-06;" in text
+    assert "inline constexpr long kEventIterations = 12;" in text
+    before = out.stat().st_mtime_ns
+    subprocess.run([sys.executable, "-S", "-I", str(SEAM), str(out)], check=True)
+    assert out.stat().st_mtime_ns == before  # unchanged: nothing to recompile
+
+
+def test_the_script_refuses_a_wrong_call() -> None:
+    done = subprocess.run([sys.executable, str(SEAM)], capture_output=True, text=True)
+    assert done.returncode == 2
+    assert done.stderr.strip() == "usage: python hopperpin/seam.py OUT.hpp"
+
+
+def test_constants_cross_as_the_same_doubles() -> None:
+    for name, value in seam.CONSTANTS.items():
+        cpp_type, literal = seam._literal(value)
+        assert (int if cpp_type == "long" else float)(literal) == value, name
+    with pytest.raises(TypeError, match="a number is needed"):
+        seam._literal(True)
+
+
+def test_the_python_owners_read_the_declaration() -> None:
+    assert params.INTEGRATORS is seam.INTEGRATORS
+    assert params.PUSH_PHASES is seam.PUSH_PHASES
+    assert results.STATUSES is seam.STATUSES is recording.STATUS_NAMES
+    assert recording.LOOP_CHANNELS == tuple(c.name for c in seam.LOOP_CHANNELS)
+    loop = list(results.CHANNELS)[: len(seam.LOOP_CHANNELS)]
+    assert loop == list(recording.LOOP_CHANNELS)
+    for c in seam.LOOP_CHANNELS:
+        assert results.CHANNELS[c.name] == (c.shape, c.dtype, c.unit, c.description)
+    assert not set(results.DERIVED_CHANNELS) & set(recording.LOOP_CHANNELS)
+    assert [name for name, _, _ in hops.HOP_FIELDS] == [f.name for f in seam.HOP_FIELDS]
+    assert list(hops.HOP_DTYPE.names) == [f.name for f in seam.HOP_FIELDS]
+    assert seam.memory_fields("hopping") == MEMORY_FIELDS
+    assert recording.BLOWUP_SPEED == seam.BLOWUP_SPEED
+    assert hops.LOAD_FRACTION == seam.LOAD_FRACTION
+    assert seam.width((2, 2)) == 4 and seam.width(()) == 1
+
+
+@pytest.mark.parametrize(
+    ("enum", "table"),
+    [
+        (Phase, "PHASES"),
+        (ContactMode, "CONTACT_MODES"),
+        (recording.Cause, "CAUSES"),
+        (recording.EventKind, "EVENT_KINDS"),
+    ],
+)
+def test_the_enums_are_the_code_tables(enum: type[IntEnum], table: str) -> None:
+    seam.check_codes(enum, table)
+    assert [m.name.lower() for m in enum] == list(seam.CODE_TABLES[table])
+
+
+def test_an_enum_that_drifted_from_its_table_is_named() -> None:
+    class Drifted(IntEnum):
+        FLIGHT = 0
+        DECOMPRESSION = 1
+        COMPRESSION = 2
+
+    with pytest.raises(RuntimeError, match=r"Drifted differs from hopperpin/seam.py PHASES: "):
+        seam.check_codes(Drifted, "PHASES")
+
+    class Short(IntEnum):
+        FLIGHT = 0
+        COMPRESSION = 1
+
+    with pytest.raises(RuntimeError, match=r"member 2 is None, the seam declares \('decomp"):
+        seam.check_codes(Short, "PHASES")
