@@ -56,12 +56,26 @@ execute_process(
   OUTPUT_VARIABLE nanobind_ROOT OUTPUT_STRIP_TRAILING_WHITESPACE)
 find_package(nanobind CONFIG REQUIRED)
 
+# The seam between the Python and the C++ engine is declared once, in hopperpin/seam.py;
+# the C++ reads it as a header written from there at build time (generated/seam.hpp).
+set(HOPPERPIN_SEAM_HEADER "${CMAKE_CURRENT_BINARY_DIR}/generated/seam.hpp")
+add_custom_command(
+  OUTPUT "${HOPPERPIN_SEAM_HEADER}"
+  COMMAND "${Python_EXECUTABLE}" "${CMAKE_CURRENT_SOURCE_DIR}/hopperpin/seam.py"
+          "${HOPPERPIN_SEAM_HEADER}"
+  DEPENDS "${CMAKE_CURRENT_SOURCE_DIR}/hopperpin/seam.py"
+  COMMENT "hopperpin: the seam's header from hopperpin/seam.py"
+  VERBATIM)
+add_custom_target(hopperpin_seam DEPENDS "${HOPPERPIN_SEAM_HEADER}")
+
 nanobind_add_module(
   _engine NB_STATIC
   src/engine/bindings.cpp src/engine/engine.cpp src/engine/integrators.cpp
-  src/control/hopping.cpp src/robot/robot.cpp)
-# Sources include one another by their layer folder: #include "world/contact.hpp".
-target_include_directories(_engine PRIVATE src)
+  src/control/hopping.cpp src/robot/robot.cpp "${HOPPERPIN_SEAM_HEADER}")
+add_dependencies(_engine hopperpin_seam)
+# Sources include one another by their layer folder: #include "world/contact.hpp", and the
+# seam's header as #include "generated/seam.hpp".
+target_include_directories(_engine PRIVATE src "${CMAKE_CURRENT_BINARY_DIR}")
 target_link_libraries(_engine PRIVATE pinocchio::pinocchio_default)
 # The engine must equal the Python reference bit for bit: no fused multiply-adds,
 # no fast-math reassociation, and no -march (Eigen's alignment must match the wheel's).

@@ -13,6 +13,9 @@ from hopperpin import params, seam
 from hopperpin.control.base import Phase
 from hopperpin.control.hopping import MEMORY_FIELDS
 from hopperpin.engine import hops, recording, results
+from hopperpin.engine.compiled import engine_settings, load_engine, robot_description
+from hopperpin.params import SimParams
+from hopperpin.robot.model import HopperModel
 from hopperpin.world.contact import ContactMode
 
 SEAM = Path(seam.__file__)
@@ -52,7 +55,7 @@ def test_the_python_owners_read_the_declaration() -> None:
     assert params.INTEGRATORS is seam.INTEGRATORS
     assert params.PUSH_PHASES is seam.PUSH_PHASES
     assert results.STATUSES is seam.STATUSES is recording.STATUS_NAMES
-    assert recording.LOOP_CHANNELS == tuple(c.name for c in seam.LOOP_CHANNELS)
+    assert tuple(c.name for c in seam.LOOP_CHANNELS) == recording.LOOP_CHANNELS
     loop = list(results.CHANNELS)[: len(seam.LOOP_CHANNELS)]
     assert loop == list(recording.LOOP_CHANNELS)
     for c in seam.LOOP_CHANNELS:
@@ -95,3 +98,30 @@ def test_an_enum_that_drifted_from_its_table_is_named() -> None:
 
     with pytest.raises(RuntimeError, match=r"member 2 is None, the seam declares \('decomp"):
         seam.check_codes(Short, "PHASES")
+
+
+def test_the_engine_reads_every_setting_by_name(hopper: HopperModel) -> None:
+    engine = load_engine()
+    robot = robot_description(hopper)
+    settings = engine_settings(SimParams())
+    assert list(settings) == [s.name for s in seam.SETTINGS]
+    assert settings["integrator"] == "midpoint" and settings["n_steps"] == SimParams().n_steps
+    assert len(engine.Batch(robot, settings)) == 0
+    known = "one of semi_implicit_euler, linearly_implicit_euler, midpoint"
+    with pytest.raises(ValueError, match=rf"^Settings.integrator: unknown name 'rk4' \({known}\)$"):
+        engine.Batch(robot, {**settings, "integrator": "rk4"})
+    with pytest.raises(ValueError, match=r"^Settings: missing field dt$"):
+        engine.Batch(robot, {k: v for k, v in settings.items() if k != "dt"})
+    # The checks' constants are the engine's own (the seam's), not settings.
+    with pytest.raises(ValueError, match=r"^Settings: the engine has no field blowup_speed$"):
+        engine.Batch(robot, {**settings, "blowup_speed": seam.BLOWUP_SPEED})
+    with pytest.raises(ValueError, match=r"^Settings.n_steps must be an integer$"):
+        engine.Batch(robot, {**settings, "n_steps": 2.5})
+
+
+def test_the_robot_crosses_with_its_joint_types_by_name(hopper: HopperModel) -> None:
+    robot = robot_description(hopper)
+    assert robot["joint_types"] == ["prismatic_x", "prismatic_z"] + ["revolute_y"] * 4
+    robot["joint_types"][2] = "revolute_z"
+    with pytest.raises(ValueError, match=r"joint_types: unknown name 'revolute_z' \(one of "):
+        load_engine().Batch(robot, engine_settings(SimParams()))

@@ -31,15 +31,12 @@ from typing import Any
 
 import numpy as np
 
+from hopperpin import seam
 from hopperpin.control.base import Controller, checked_torques, telemetry
 from hopperpin.control.hopping import MEMORY_FIELDS, HoppingController
 from hopperpin.control.passive import HeldTorque, JointHold, ZeroTorque
 from hopperpin.engine.hops import HOP_DTYPE, HOP_FIELDS
 from hopperpin.engine.recording import (
-    BLOWUP_SPEED,
-    ENERGY_SLACK,
-    EVENT_ITERATIONS,
-    EVENT_TOLERANCE,
     STATUS_NAMES,
     Cause,
     HopperState,
@@ -47,8 +44,6 @@ from hopperpin.engine.recording import (
 )
 from hopperpin.exceptions import EngineUnavailable, ParameterError
 from hopperpin.params import (
-    INTEGRATORS,
-    PUSH_PHASES,
     ControllerParams,
     FlightPlan,
     GroundParams,
@@ -93,10 +88,9 @@ def load_engine() -> ModuleType:
 def robot_description(hopper: HopperModel) -> dict[str, Any]:
     """Every number of the model the engine needs, read from the Pinocchio model."""
     model = hopper.model
-    kinds = {"JointModelPX": 0, "JointModelPZ": 1, "JointModelRY": 2}
     types, placements, inertias = [], [], []
     for j in range(1, model.njoints):
-        types.append(kinds[model.joints[j].shortname()])
+        types.append(_JOINT_TYPES[model.joints[j].shortname()])
         placements.append(model.jointPlacements[j].translation.tolist())
         inertia = model.inertias[j]
         S = inertia.inertia
@@ -120,20 +114,16 @@ def robot_description(hopper: HopperModel) -> dict[str, Any]:
     }
 
 
-def _settings(sim: SimParams) -> dict[str, float]:
-    return {
-        "dt": sim.dt,
-        "control_decimation": float(sim.control_decimation),
-        "n_steps": float(sim.n_steps),
-        "log_every": float(sim.log_every),
-        "integrator": float(INTEGRATORS.index(sim.integrator)),
-        "fall_hip_height": sim.fall_hip_height,
-        "fall_body_tilt": sim.fall_body_tilt,
-        "blowup_speed": BLOWUP_SPEED,
-        "energy_slack": ENERGY_SLACK,
-        "event_tolerance": EVENT_TOLERANCE,
-        "event_iterations": float(EVENT_ITERATIONS),
-    }
+#: Pinocchio's joint models by the names of :data:`hopperpin.seam.JOINT_TYPES`.
+_JOINT_TYPES = dict(
+    zip(("JointModelPX", "JointModelPZ", "JointModelRY"), seam.JOINT_TYPES, strict=True)
+)
+
+
+def engine_settings(sim: SimParams) -> dict[str, Any]:
+    """The engine settings of :data:`hopperpin.seam.SETTINGS`, each ``sim``'s attribute of
+    that name (the integrator by its name)."""
+    return {s.name: getattr(sim, s.name) for s in seam.SETTINGS}
 
 
 def is_native(controller: Controller) -> bool:
@@ -177,7 +167,7 @@ class CompiledBatch:
         self.hopper = hopper
         self.sim = sim
         self._engine = load_engine()
-        self._batch = self._engine.Batch(robot_description(hopper), _settings(sim))
+        self._batch = self._engine.Batch(robot_description(hopper), engine_settings(sim))
         self.controllers: list[Controller] = []
 
     def __len__(self) -> int:
@@ -385,7 +375,6 @@ def _world(ground: GroundParams, pushes: Sequence[Push]) -> dict[str, Any]:
     profile's polyline (hopperpin.world.terrain), the pushes."""
     law = {f.name: getattr(ground, f.name) for f in fields(ground) if f.name != "profile"}
     xs, zs = polyline(ground.profile)
-    phases = {name: code for code, name in enumerate(PUSH_PHASES)}
     return {
         "ground": law,
         "xs": list(xs),
@@ -396,8 +385,8 @@ def _world(ground: GroundParams, pushes: Sequence[Push]) -> dict[str, Any]:
                 "fz": p.force[1],
                 "duration": p.duration,
                 "start": math.nan if p.start is None else p.start,
-                "phase": float(-1 if p.phase is None else phases[p.phase]),
-                "hop": float(p.hop),
+                "phase": p.phase,
+                "hop": p.hop,
                 "delay": p.delay,
             }
             for p in pushes

@@ -12,7 +12,6 @@ namespace hopperpin {
 namespace {
 
 constexpr double kPi = 3.141592653589793;  // Python's math.pi
-constexpr double kReferenceStep = 1e-3;    // _REFERENCE_STEP
 
 inline double length(double x, double z) { return std::sqrt(x * x + z * z); }
 

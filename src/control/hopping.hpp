@@ -14,13 +14,12 @@
 #include <pinocchio/multibody/data.hpp>
 
 #include "control/sensing.hpp"
+#include "generated/seam.hpp"  // Phase, kReferenceStep
 #include "robot/chain.hpp"
 #include "world/terrain.hpp"
 #include "robot/robot.hpp"
 
 namespace hopperpin {
-
-enum Phase : int { kFlight = 0, kCompression = 1, kDecompression = 2 };
 
 struct ControllerParams {
   double flight_kp, flight_kd;

@@ -1,6 +1,9 @@
 // Python bindings of the engine: conversions only, no law lives here.
 //
 // The Python front is hopperpin/engine/compiled.py; users never import this module.
+// Everything crosses by name: parameter dicts are read field by field (Fields), codes
+// as the names of hopperpin/seam.py's tables, and the module exports what it was built
+// with (SEAM) for load_engine to compare with the seam.
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/function.h>
@@ -26,6 +29,17 @@ namespace {
 
 using Doubles = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
 
+// The code of `name` in a table of the seam, or a ValueError naming it and the table.
+int code_of(const std::string& name, const char* const* names, int count,
+            const std::string& what) {
+  for (int k = 0; k < count; ++k) {
+    if (name == names[k]) return k;
+  }
+  std::string known;
+  for (int k = 0; k < count; ++k) known += (k ? ", " : "") + std::string(names[k]);
+  throw nb::value_error((what + ": unknown name '" + name + "' (one of " + known + ")").c_str());
+}
+
 // Reads the fields of a parameter dict, refusing a missing or unexpected key:
 // the Python dataclass and the C++ struct must name the same fields.
 class Fields {
@@ -33,6 +47,23 @@ class Fields {
   Fields(const nb::dict& d, const char* what) : d_(d), what_(what) {}
   double num(const char* key) { return nb::cast<double>(get(key)); }
   bool flag(const char* key) { return nb::cast<bool>(get(key)); }
+  long whole(const char* key) {
+    nb::handle h = get(key);
+    if (!nb::isinstance<nb::int_>(h) || nb::isinstance<nb::bool_>(h)) {
+      throw nb::value_error((std::string(what_) + "." + key + " must be an integer").c_str());
+    }
+    return nb::cast<long>(h);
+  }
+  // A name of a seam table (`count` names), as its code.
+  int code(const char* key, const char* const* names, int count) {
+    return code_of(nb::cast<std::string>(get(key)), names, count, std::string(what_) + "." + key);
+  }
+  // The same, or `none` for None.
+  int code_or(const char* key, const char* const* names, int count, int none) {
+    nb::handle h = get(key);
+    if (h.is_none()) return none;
+    return code_of(nb::cast<std::string>(h), names, count, std::string(what_) + "." + key);
+  }
   void done() {
     for (auto item : d_) {
       const std::string key = nb::cast<std::string>(item.first);
@@ -89,8 +120,8 @@ WorldSpec world_from(const nb::dict& d) {
     p.force[1] = f.num("fz");
     p.duration = f.num("duration");
     p.start = f.num("start");
-    p.phase = static_cast<int>(f.num("phase"));
-    p.hop = static_cast<long>(f.num("hop"));
+    p.phase = f.code_or("phase", kPushPhaseNames, kPushPhaseCount, -1);
+    p.hop = f.whole("hop");
     p.delay = f.num("delay");
     f.done();
     w.pushes.push_back(p);
@@ -142,20 +173,20 @@ FlightPlan plan_from(const nb::dict& d) {
   return p;
 }
 
+// One setting by its C++ type (a setting of another type does not compile).
+void read_setting(Fields& f, const char* key, double& out) { out = f.num(key); }
+void read_setting(Fields& f, const char* key, long& out) { out = f.whole(key); }
+void read_setting(Fields& f, const char* key, Integrator& out) {
+  out = static_cast<Integrator>(f.code(key, kIntegratorNames, kIntegratorCount));
+}
+
+// Every field of the seam's SETTINGS, by name.
 Settings settings_from(const nb::dict& d) {
   Fields f(d, "Settings");
   Settings s;
-  s.dt = f.num("dt");
-  s.control_decimation = static_cast<long>(f.num("control_decimation"));
-  s.n_steps = static_cast<long>(f.num("n_steps"));
-  s.log_every = static_cast<long>(f.num("log_every"));
-  s.integrator = static_cast<int>(f.num("integrator"));
-  s.fall_hip_height = f.num("fall_hip_height");
-  s.fall_body_tilt = f.num("fall_body_tilt");
-  s.blowup_speed = f.num("blowup_speed");
-  s.energy_slack = f.num("energy_slack");
-  s.event_tolerance = f.num("event_tolerance");
-  s.event_iterations = static_cast<long>(f.num("event_iterations"));
+#define HOPPERPIN_READ_SETTING(name, type) read_setting(f, #name, s.name);
+  HOPPERPIN_SETTINGS(HOPPERPIN_READ_SETTING)
+#undef HOPPERPIN_READ_SETTING
   f.done();
   return s;
 }
@@ -167,7 +198,11 @@ void copy6(const Doubles& x, double out[6], const char* name) {
 
 Robot robot_from(const nb::dict& d) {
   Robot r;
-  const auto types = nb::cast<std::vector<int>>(d["joint_types"]);
+  std::vector<JointType> types;
+  for (const std::string& name : nb::cast<std::vector<std::string>>(d["joint_types"])) {
+    types.push_back(static_cast<JointType>(
+        code_of(name, kJointTypeNames, kJointTypeCount, "the robot's joint_types")));
+  }
   const auto placements = nb::cast<std::vector<std::vector<double>>>(d["joint_placements"]);
   const auto inertias = nb::cast<std::vector<std::vector<double>>>(d["inertias"]);
   std::vector<std::array<double, 3>> pl;

@@ -173,7 +173,7 @@ StepState Hopper::split_at_event(double g_start, double g_end, const StepState& 
   double lo = 0.0, hi = 1.0, g_lo = g_start, g_hi = g_end;
   StepState at_hi = full;
   int side = 0;
-  for (long it = 0; it < settings.event_iterations; ++it) {
+  for (long it = 0; it < kEventIterations; ++it) {
     double theta = (lo * g_hi - hi * g_lo) / (g_hi - g_lo);
     if (!(lo < theta && theta < hi)) theta = 0.5 * (lo + hi);
     StepState trial = advanced(state, t, theta * dt, data);
@@ -190,7 +190,7 @@ StepState Hopper::split_at_event(double g_start, double g_end, const StepState& 
       if (side == 1) g_hi *= 0.5;
       side = 1;
     }
-    if (hi - lo <= settings.event_tolerance) break;
+    if (hi - lo <= kEventTolerance) break;
   }
   call_controller(data, t + hi * dt, at_hi);
   events_located += 1;
@@ -273,16 +273,16 @@ bool Hopper::check_after_step() {
   const Settings& s = settings;
   double speed = 0.0;
   for (double x : state.v) speed = std::max(speed, std::abs(x));
-  if (speed > s.blowup_speed) {
+  if (speed > kBlowupSpeed) {
     set_stop(kDiverged, kBlowUp, {speed});
     return true;
   }
-  if (state.work_contact > s.energy_slack) {
+  if (state.work_contact > kEnergySlack) {
     const GroundParams& p = contact.params();
     const double* g = state.ground;
     const double stored = 0.5 * (p.tangential_stiffness * (g[0] * g[0] + g[2] * g[2]) +
                                  p.normal_stiffness * (g[1] * g[1] + g[3] * g[3]));
-    if (state.work_contact > stored + s.energy_slack) {
+    if (state.work_contact > stored + kEnergySlack) {
       set_stop(kDiverged, kEnergy, {state.work_contact, stored});
       return true;
     }
@@ -346,7 +346,8 @@ void Hopper::run(pinocchio::Data& data, const LogView* log, long steps, bool fin
       for (int i = 0; i < 2; ++i) {
         const bool now = state.modes[i] != kFree;
         if (now != (prev[i] != kFree)) {
-          events.push_back({t, static_cast<int8_t>(i), static_cast<int8_t>(now ? 0 : 1)});
+          const EventKind kind = now ? kTouchdown : kLiftOff;
+          events.push_back({t, static_cast<int8_t>(i), static_cast<int8_t>(kind)});
         }
         prev[i] = state.modes[i];
       }

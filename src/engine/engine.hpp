@@ -3,7 +3,8 @@
 //
 // Python counterpart: hopperpin/engine/reference.py (the readable reference loop).
 // The step itself is integrators.hpp; the laws are contact.hpp, hopping.hpp
-// and passive.hpp.
+// and passive.hpp. What crosses to Python (codes, settings, constants) is declared in
+// hopperpin/seam.py, whose generated header this includes.
 #pragma once
 
 #include <atomic>
@@ -17,6 +18,7 @@
 
 #include <pinocchio/multibody/data.hpp>
 
+#include "generated/seam.hpp"  // Status, Cause, EventKind, Settings' fields, the constants
 #include "world/contact.hpp"
 #include "control/hopping.hpp"
 #include "engine/hops.hpp"
@@ -43,41 +45,13 @@ struct CallbackController {
 
 using Controller = std::variant<HoppingController, JointHold, HeldTorque, CallbackController>;
 
-constexpr double kLoadFraction = 0.1;  // hopperpin.engine.hops.LOAD_FRACTION
-
+// The engine settings of a run, the fields of hopperpin/seam.py SETTINGS: every one is read
+// by name from the Python dict (no defaults of its own). The checks' constants
+// (kBlowupSpeed, kEnergySlack, kEventTolerance, kEventIterations) are the seam's too.
 struct Settings {
-  double dt = 1e-4;
-  long control_decimation = 1;
-  long n_steps = 0;
-  long log_every = 1;
-  int integrator = kSemiImplicitEuler;
-  double fall_hip_height = 0.25;
-  double fall_body_tilt = 1.0;
-  double blowup_speed = 1e3;
-  // A controller's event inside a step is located to this fraction of the step,
-  // in at most event_iterations trial steps (hopperpin.engine.recording).
-  double event_tolerance = 1e-6;
-  long event_iterations = 12;
-  // The contact law may store and return energy, never create it: net contact
-  // work beyond the energy the ground holds, by more than this, is a divergence.
-  double energy_slack = 1.0;
-};
-
-enum Status : int { kRunning = -1, kCompleted = 0, kFell = 1, kDiverged = 2, kInterrupted = 3 };
-
-// Why a run stopped early; Python formats the message (hopperpin.engine.compiled).
-enum Cause : int {
-  kNone = 0,
-  kNonFiniteTorque = 1,
-  kNonFiniteForce = 2,
-  kNonFiniteAcceleration = 3,
-  kOverflow = 4,
-  kBlowUp = 5,
-  kEnergy = 6,
-  kFall = 7,
-  kInterrupt = 8,
-  kControllerError = 9,
-  kApex = 10,
+#define HOPPERPIN_SETTING_MEMBER(name, type) type name;
+  HOPPERPIN_SETTINGS(HOPPERPIN_SETTING_MEMBER)
+#undef HOPPERPIN_SETTING_MEMBER
 };
 
 struct StopInfo {
@@ -91,7 +65,7 @@ struct StopInfo {
 struct Event {
   double t;
   int8_t point;  // 0 heel, 1 toe
-  int8_t kind;   // 0 touchdown, 1 lift-off
+  int8_t kind;   // an EventKind
 };
 
 // A state to continue a run from (hopperpin.engine.recording.HopperState).

@@ -1,7 +1,9 @@
 // The hop cycles of a run, recorded from every physics step.
 //
 // Python counterpart: hopperpin/engine/hops.py (HopRecorder), the readable reference,
-// where every figure is defined. Same operations in the same order.
+// where every figure is defined. Same operations in the same order. The record's fields
+// and their order are the seam's (hopperpin/seam.py HOP_FIELDS): a hop is filled by
+// name and flattened in that order.
 #pragma once
 
 #include <algorithm>
@@ -9,13 +11,19 @@
 #include <limits>
 #include <vector>
 
+#include "generated/seam.hpp"  // HOPPERPIN_HOP_FIELDS, kHopFields
 #include "robot/chain.hpp"
 #include "robot/robot.hpp"
 #include "robot/zmp.hpp"
 
 namespace hopperpin {
 
-constexpr int kHopFields = 24;  // hopperpin.engine.hops.HOP_FIELDS
+// One hop record by field name; a field left unset stays NaN (the twin tests see it).
+struct HopRow {
+#define HOPPERPIN_HOP_MEMBER(name) double name = std::numeric_limits<double>::quiet_NaN();
+  HOPPERPIN_HOP_FIELDS(HOPPERPIN_HOP_MEMBER)
+#undef HOPPERPIN_HOP_MEMBER
+};
 
 struct LineFit {
   double origin = 0.0;
@@ -129,8 +137,8 @@ class HopRecorder {
     return nan;
   }
 
-  // Complete hops: index, then the kHopFields - 1 figures of HOP_FIELDS.
-  std::vector<double> records;  // flat, kHopFields per hop
+  // Complete hops, flat: kHopFields per hop, in the order of HOPPERPIN_HOP_FIELDS.
+  std::vector<double> records;
   long count() const { return static_cast<long>(records.size() / kHopFields); }
 
  private:
@@ -168,31 +176,34 @@ class HopRecorder {
     const double stride = hip_x - c.x_hip;
     const double inside_after =
         c.pm_count == 0 ? nan : (!c.pm_outside ? 0.0 : c.pm_inside_since - c.t);
-    const double row[kHopFields] = {static_cast<double>(count() + 1),
-                                    c.t,
-                                    c.liftoff,
-                                    t,
-                                    c.liftoff - c.t,
-                                    t - c.liftoff,
-                                    c.apex_time,
-                                    finite_or_nan(c.apex_height),
-                                    c.apex_speed,
-                                    stride,
-                                    stride / (t - c.t),
-                                    c.beta,
-                                    finite_or_nan(c.cop_min),
-                                    finite_or_nan(c.cop_max),
-                                    finite_or_nan(c.pm_min),
-                                    finite_or_nan(c.pm_max),
-                                    finite_or_nan(c.cop_margin),
-                                    finite_or_nan(c.pm_margin),
-                                    inside_after,
-                                    c.cop_fit.travel(),
-                                    c.pm_fit.travel(),
-                                    c.peak[0],
-                                    c.peak[1],
-                                    c.peak[2]};
-    records.insert(records.end(), row, row + kHopFields);
+    HopRow row;
+    row.index = static_cast<double>(count() + 1);
+    row.touchdown_time = c.t;
+    row.liftoff_time = c.liftoff;
+    row.next_touchdown_time = t;
+    row.stance_duration = c.liftoff - c.t;
+    row.flight_duration = t - c.liftoff;
+    row.apex_time = c.apex_time;
+    row.apex_height = finite_or_nan(c.apex_height);
+    row.apex_speed = c.apex_speed;
+    row.stride_length = stride;
+    row.mean_speed = stride / (t - c.t);
+    row.beta_at_touchdown = c.beta;
+    row.zmp_cop_min = finite_or_nan(c.cop_min);
+    row.zmp_cop_max = finite_or_nan(c.cop_max);
+    row.zmp_point_mass_min = finite_or_nan(c.pm_min);
+    row.zmp_point_mass_max = finite_or_nan(c.pm_max);
+    row.cop_margin = finite_or_nan(c.cop_margin);
+    row.point_mass_margin = finite_or_nan(c.pm_margin);
+    row.point_mass_inside_after = inside_after;
+    row.zmp_travel = c.cop_fit.travel();
+    row.point_mass_travel = c.pm_fit.travel();
+    row.peak_torque_ankle = c.peak[0];
+    row.peak_torque_knee = c.peak[1];
+    row.peak_torque_hip = c.peak[2];
+#define HOPPERPIN_HOP_APPEND(name) records.push_back(row.name);
+    HOPPERPIN_HOP_FIELDS(HOPPERPIN_HOP_APPEND)
+#undef HOPPERPIN_HOP_APPEND
   }
 
   const Robot* r_ = nullptr;

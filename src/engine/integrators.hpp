@@ -8,6 +8,7 @@
 
 #include <pinocchio/multibody/data.hpp>
 
+#include "generated/seam.hpp"  // Integrator
 #include "world/contact.hpp"
 #include "robot/chain.hpp"
 #include "world/pushes.hpp"
@@ -15,9 +16,6 @@
 #include "world/terrain.hpp"
 
 namespace hopperpin {
-
-// In the order of hopperpin.params.INTEGRATORS.
-enum Integrator : int { kSemiImplicitEuler = 0, kLinearlyImplicitEuler = 1, kMidpoint = 2 };
 
 struct StepState {
   double q[6] = {0.0}, v[6] = {0.0}, a[6] = {0.0};

@@ -7,7 +7,7 @@
 
 namespace hopperpin {
 
-pinocchio::Model build_chain(const std::vector<int>& joint_types,
+pinocchio::Model build_chain(const std::vector<JointType>& joint_types,
                              const std::vector<std::array<double, 3>>& placements,
                              const std::vector<std::array<double, 10>>& inertias,
                              double gravity) {
@@ -22,10 +22,18 @@ pinocchio::Model build_chain(const std::vector<int>& joint_types,
     const std::string name = "joint" + std::to_string(j + 1);
     pinocchio::JointIndex id = 0;
     switch (joint_types[j]) {
-      case 0: id = model.addJoint(parent, pinocchio::JointModelPX(), placement, name); break;
-      case 1: id = model.addJoint(parent, pinocchio::JointModelPZ(), placement, name); break;
-      case 2: id = model.addJoint(parent, pinocchio::JointModelRY(), placement, name); break;
-      default: throw std::invalid_argument("joint type must be 0 (PX), 1 (PZ) or 2 (RY)");
+      case kPrismaticX:
+        id = model.addJoint(parent, pinocchio::JointModelPX(), placement, name);
+        break;
+      case kPrismaticZ:
+        id = model.addJoint(parent, pinocchio::JointModelPZ(), placement, name);
+        break;
+      case kRevoluteY:
+        id = model.addJoint(parent, pinocchio::JointModelRY(), placement, name);
+        break;
+      default:
+        throw std::invalid_argument("joint " + std::to_string(j + 1) + ": unknown joint type " +
+                                    std::to_string(static_cast<int>(joint_types[j])));
     }
     const auto& p = inertias[j];
     pinocchio::Symmetric3 rotational;

@@ -11,6 +11,8 @@
 #include <pinocchio/multibody/data.hpp>
 #include <pinocchio/multibody/model.hpp>
 
+#include "generated/seam.hpp"  // JointType
+
 namespace hopperpin {
 
 struct Point2 {
@@ -36,11 +38,11 @@ struct Robot {
 };
 
 // Builds the Pinocchio model of the planar chain (PX, PZ, RY, RY, RY, RY), each
-// joint the child of the previous one, from its joint types (0 PX, 1 PZ, 2 RY),
+// joint the child of the previous one, from its joint types (JointType codes),
 // joint placements (translations; the mechanism is unrotated) and inertias
 // (mass, lever, and the 6 entries of the rotational inertia in Pinocchio's
 // Symmetric3 order), copied exactly.
-pinocchio::Model build_chain(const std::vector<int>& joint_types,
+pinocchio::Model build_chain(const std::vector<JointType>& joint_types,
                              const std::vector<std::array<double, 3>>& placements,
                              const std::vector<std::array<double, 10>>& inertias,
                              double gravity);

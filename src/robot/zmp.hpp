@@ -6,11 +6,10 @@
 #include <cmath>
 #include <limits>
 
+#include "generated/seam.hpp"  // kMinNormalForce
 #include "robot/robot.hpp"
 
 namespace hopperpin {
-
-constexpr double kMinNormalForce = 1e-9;  // hopperpin.robot.zmp.MIN_NORMAL_FORCE
 
 inline double center_of_pressure_at(Point2 heel, Point2 toe, const double forces[4]) {
   const double sx = toe.x - heel.x, sz = toe.z - heel.z;

@@ -7,9 +7,9 @@
 
 #include <cmath>
 
-namespace hopperpin {
+#include "generated/seam.hpp"  // ContactMode
 
-enum ContactMode : int { kFree = 0, kStick = 1, kSlip = 2 };
+namespace hopperpin {
 
 struct GroundParams {
   double normal_stiffness = 0.0;      // K_n [N/m]

@@ -7,6 +7,7 @@
 #include <limits>
 #include <vector>
 
+#include "generated/seam.hpp"  // kPhaseCount
 #include "robot/chain.hpp"
 
 namespace hopperpin {
@@ -15,7 +16,7 @@ struct PushSpec {
   double force[2] = {0.0, 0.0};
   double duration = 0.0;
   double start = std::numeric_limits<double>::quiet_NaN();  // NaN: timed by the phase
-  int phase = -1;                                            // -1: timed by start
+  int phase = -1;  // a code of kPushPhaseNames; -1: timed by start
   long hop = 1;
   double delay = 0.0;
 };
@@ -31,7 +32,7 @@ class PushSchedule {
   void observe_phase(double t, int phase) {
     const int previous = phase_;
     phase_ = phase;
-    if (previous < 0 || phase == previous || phase < 0 || phase >= 3) return;
+    if (previous < 0 || phase == previous || phase < 0 || phase >= kPushPhaseCount) return;
     entries_[phase] += 1;
     for (std::size_t i = 0; i < pushes_.size(); ++i) {
       const PushSpec& p = pushes_[i];
@@ -56,7 +57,7 @@ class PushSchedule {
  private:
   std::vector<PushSpec> pushes_;
   std::vector<double> starts_;
-  long entries_[3] = {0, 0, 0};
+  long entries_[kPushPhaseCount] = {};
   int phase_ = -1;
 };
 

@@ -10,9 +10,9 @@
 #include <limits>
 #include <vector>
 
-namespace hopperpin {
+#include "generated/seam.hpp"  // kSearchMargin
 
-constexpr double kSearchMargin = 0.05;  // hopperpin.world.terrain.SEARCH_MARGIN
+namespace hopperpin {
 
 struct TerrainContact {
   double distance, n_x, n_z, c_x, c_z;
