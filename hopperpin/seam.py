@@ -436,6 +436,17 @@ def width(shape: tuple[int, ...]) -> int:
 # ------------------------------------------------------------------ the C++ header
 
 _CPP_TYPES = {"f8": "double", "i1": "int8_t"}
+#: The C++ name of each code table (its enum, and k<Name>Names, k<Name>Count).
+_CPP_CODES = {
+    "STATUSES": "Status",
+    "CAUSES": "Cause",
+    "PHASES": "Phase",
+    "PUSH_PHASES": "PushPhase",
+    "CONTACT_MODES": "ContactMode",
+    "EVENT_KINDS": "EventKind",
+    "INTEGRATORS": "Integrator",
+    "JOINT_TYPES": "JointType",
+}
 
 
 def _camel(name: str) -> str:
@@ -487,24 +498,31 @@ def header() -> str:
         "namespace hopperpin {",
         "",
     ]
-    lines += _enum("Status", STATUSES, first=f"kRunning = {RUNNING}, ")
-    lines += _enum("Cause", CAUSES)
-    lines += _enum("Phase", PHASES)
-    lines += _enum("ContactMode", CONTACT_MODES)
-    lines += _enum("EventKind", EVENT_KINDS)
-    lines += _enum("Integrator", INTEGRATORS)
-    lines += _enum("JointType", JOINT_TYPES)
+    for table, cpp_name in _CPP_CODES.items():
+        if table == "PUSH_PHASES":
+            continue
+        first = f"kRunning = {RUNNING}, " if table == "STATUSES" else ""
+        lines += _enum(cpp_name, CODE_TABLES[table], first)
     names = ", ".join(f'"{name}"' for name in PUSH_PHASES)
     lines += [
         "// Push phases are controller phases, by the same codes.",
         f"inline constexpr int kPushPhaseCount = {len(PUSH_PHASES)};",
         f"inline constexpr const char* kPushPhaseNames[] = {{{names}}};",
         "",
+        "// X(table's name in the seam, its names, their count).",
     ]
+    lines += _xmacro(
+        "HOPPERPIN_CODE_TABLES",
+        [f"{table}, k{cpp}Names, k{cpp}Count" for table, cpp in _CPP_CODES.items()],
+    )
     for name, value in CONSTANTS.items():
         cpp_type, literal = _literal(value)
         lines.append(f"inline constexpr {cpp_type} {_camel(name.lower())} = {literal};")
     lines.append("")
+    lines.append("// X(name in the seam, C++ name).")
+    lines += _xmacro(
+        "HOPPERPIN_CONSTANTS", [f"{name}, {_camel(name.lower())}" for name in CONSTANTS]
+    )
     lines.append("// X(name, C++ type, values per sample), in log order.")
     lines += _xmacro(
         "HOPPERPIN_LOOP_CHANNELS",
@@ -519,10 +537,20 @@ def header() -> str:
     settings = {"real": "double", "count": "long", "integrator": "Integrator"}
     lines.append("// X(name, C++ type) of the engine settings.")
     lines += _xmacro("HOPPERPIN_SETTINGS", [f"{s.name}, {settings[s.kind]}" for s in SETTINGS])
-    lines.append("// X(kind) of every compiled controller.")
-    lines += _xmacro("HOPPERPIN_COMPILED_KINDS", list(COMPILED_CONTROLLERS))
-    lines.append(f"inline constexpr int kCompiledControllerCount = {len(COMPILED_CONTROLLERS)};")
-    lines.append("")
+    kinds = list(COMPILED_CONTROLLERS)
+    sizes = ", ".join(str(len(COMPILED_CONTROLLERS[k])) for k in kinds)
+    quoted = ", ".join(f'"{k}"' for k in kinds)
+    lines += [
+        "// The compiled controllers' kinds (src/control/registry.hpp registers each one), and",
+        "// the number of fields of each one's memory.",
+        "namespace compiled_kind {",
+        f"enum : int {{ {', '.join(f'{k} = {i}' for i, k in enumerate(kinds))} }};",
+        f"inline constexpr int kCount = {len(kinds)};",
+        f"inline constexpr const char* kNames[] = {{{quoted}}};",
+        f"inline constexpr int kMemorySize[] = {{{sizes}}};",
+        "}  // namespace compiled_kind",
+        "",
+    ]
     for kind, memory in COMPILED_CONTROLLERS.items():
         lines.append(f"// X(name, C++ type) of the {kind} controller's memory, in order.")
         lines += _xmacro(

@@ -7,14 +7,24 @@ import sys
 from enum import IntEnum
 from pathlib import Path
 
+import numpy as np
 import pytest
 
-from hopperpin import params, seam
+from hopperpin import get_scenario, params, seam
 from hopperpin.control.base import Phase
 from hopperpin.control.hopping import MEMORY_FIELDS
-from hopperpin.engine import hops, recording, results
-from hopperpin.engine.compiled import engine_settings, load_engine, robot_description
-from hopperpin.params import SimParams
+from hopperpin.control.passive import ZeroTorque
+from hopperpin.engine import compiled, hops, recording, results
+from hopperpin.engine.compiled import (
+    CompiledBatch,
+    check_build,
+    engine_settings,
+    load_engine,
+    robot_description,
+)
+from hopperpin.engine.recording import allocate_log
+from hopperpin.exceptions import EngineUnavailable
+from hopperpin.params import GroundParams, SimParams
 from hopperpin.robot.model import HopperModel
 from hopperpin.world.contact import ContactMode
 
@@ -125,3 +135,63 @@ def test_the_robot_crosses_with_its_joint_types_by_name(hopper: HopperModel) -> 
     robot["joint_types"][2] = "revolute_z"
     with pytest.raises(ValueError, match=r"joint_types: unknown name 'revolute_z' \(one of "):
         load_engine().Batch(robot, engine_settings(SimParams()))
+
+
+def test_the_compiled_log_has_the_declared_channels(hopper: HopperModel) -> None:
+    built = load_engine().SEAM
+    declared = [(c.name, seam.width(c.shape), c.dtype) for c in seam.LOOP_CHANNELS]
+    assert [tuple(c) for c in built["channels"]] == declared
+    # Each declared channel is read from the log by its name, with its width and type.
+    sim = SimParams(duration=0.01, log_every=1)
+    batch = CompiledBatch(hopper, sim)
+    batch.add(ZeroTorque(), GroundParams())
+    batch.reset(0, np.array(get_scenario("drop").initial.q), np.zeros(6))
+    log = allocate_log(sim, 1)
+    del log["phase"]
+    with pytest.raises(ValueError, match=r"^the log has no channel phase$"):
+        batch.run(log)
+    log = allocate_log(sim, 1)
+    log["contact_mode"] = log["contact_mode"].astype(np.int64)
+    with pytest.raises(
+        ValueError, match=r"^log array contact_mode must be a C-contiguous array of i1$"
+    ):
+        batch.run(log)
+    log = allocate_log(sim, 1)
+    ((stop, recorded, _),) = batch.run(log)
+    assert stop.status == "completed" and recorded == sim.n_steps + 1
+    assert set(log) == set(recording.LOOP_CHANNELS)
+    assert np.all(log["t"][0, :recorded] == np.arange(recorded) * sim.dt)
+
+
+def test_a_stale_build_is_refused_naming_the_first_difference(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    built = load_engine().SEAM
+    check_build(built)  # this build is the seam's
+
+    def refused(pattern: str) -> None:
+        with pytest.raises(EngineUnavailable, match=pattern) as info:
+            check_build(built)
+        assert str(info.value).endswith("; rebuild it: pip install -e . in a clone")
+        assert len(str(info.value)) < 200
+
+    with monkeypatch.context() as m:
+        extra = seam.Channel("extra", (2,), "f8", "1", "a channel the build lacks")
+        m.setattr(seam, "LOOP_CHANNELS", (*seam.LOOP_CHANNELS, extra))
+        refused(r"\(channels\[18\] is None, the seam declares \('extra', 2, 'f8'\)\)")
+    with monkeypatch.context() as m:
+        m.setitem(seam.COMPILED_CONTROLLERS, "joint_hold", seam._reals("angle1", "angle2"))
+        refused(r"\(memory.joint_hold\[2\] is 'angle3', not in the seam\)")
+    with monkeypatch.context() as m:
+        m.setitem(seam.CONSTANTS, "BLOWUP_SPEED", 2e3)
+        refused(r"\(constants.BLOWUP_SPEED is 1000.0, the seam declares 2000.0\)")
+    with monkeypatch.context() as m:
+        m.setitem(seam.CODE_TABLES, "CAUSES", (*seam.CAUSES, "boredom"))
+        refused(r"\(codes.CAUSES\[12\] is None, the seam declares 'boredom'\)")
+    with pytest.raises(EngineUnavailable, match=r"\(it exports no seam\)"):
+        check_build(None)
+    # load_engine makes the check when it first imports the extension.
+    monkeypatch.setattr(compiled, "_ENGINE", [])
+    monkeypatch.setitem(seam.CONSTANTS, "LOAD_FRACTION", 0.2)
+    with pytest.raises(EngineUnavailable, match=r"constants.LOAD_FRACTION is 0.1, the seam"):
+        load_engine()

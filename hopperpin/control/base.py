@@ -13,17 +13,31 @@ It may also report, as attributes the simulator reads after each call to log the
   velocity feedback, which the linearly implicit integrator treats implicitly (none if
   absent: the feedback is then explicit).
 
+And it may have these methods:
+
+* ``event_value(q, v)``: the switching function of its phase's end, > 0 while the phase
+  holds; the engines locate its zero inside the step and call the controller there;
+* ``memory()`` and ``set_memory(memory)``: what it keeps between calls, as a dict of
+  floats by name, and its restoring, so that a run can restart from a saved state (an
+  apex; :func:`controller_memory`, :func:`restore_memory`). A controller without them
+  cannot be restarted so: it is refused, not started with a memory it did not restore;
+* ``compiled_spec()``: the kind and parameters of the compiled controller that runs it
+  inside the compiled engine (the kinds of :data:`hopperpin.seam.COMPILED_CONTROLLERS`),
+  or ``None``.
+
 The shipped controllers (:class:`~hopperpin.control.hopping.HoppingController`,
 :class:`~hopperpin.control.passive.JointHold`, :class:`~hopperpin.control.passive.ZeroTorque`
-and :class:`~hopperpin.control.passive.HeldTorque`) run inside the compiled engine; any
-other controller is called from it, in Python, at the control period (its cost is in
+and :class:`~hopperpin.control.passive.HeldTorque`) have all three, and run inside the
+compiled engine; a subclass of one (which may override ``compute``) and any other
+controller is called from it, in Python, at the control period (its cost is in
 ``docs/benchmarks.md``).
 """
 
 from __future__ import annotations
 
+from collections.abc import Iterable, Mapping
 from enum import IntEnum
-from typing import Protocol, runtime_checkable
+from typing import Any, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -83,3 +97,68 @@ def telemetry(controller: Controller) -> tuple[int, np.ndarray, float, np.ndarra
     spring_stiffness = float(getattr(controller, "spring_stiffness", 0.0))
     G = getattr(controller, "torque_velocity_jacobian", None)
     return phase, spring_force, spring_stiffness, None if G is None else np.asarray(G, float)
+
+
+def compiled_spec(controller: Controller) -> tuple[str, dict[str, Any]] | None:
+    """The compiled controller that runs ``controller`` inside the compiled engine: its
+    kind and parameters (the controller's own ``compiled_spec()``), or None: the engine
+    calls it back in Python."""
+    spec = getattr(controller, "compiled_spec", None)
+    return None if spec is None else spec()
+
+
+def controller_memory(controller: Controller) -> dict[str, float]:
+    """What the controller keeps between calls (its ``memory()``), as floats by name;
+    empty if it has no ``memory()``."""
+    memory = getattr(controller, "memory", None)
+    return {} if memory is None else {str(k): float(v) for k, v in memory().items()}
+
+
+def restore_memory(controller: Controller, memory: Mapping[str, float]) -> None:
+    """Restore a saved memory into the controller (its ``set_memory``), to restart a run
+    from a saved state.
+
+    Raises:
+        ParameterError: The controller has no ``set_memory``: it cannot restart from a
+            saved state.
+    """
+    set_memory = getattr(controller, "set_memory", None)
+    if set_memory is None:
+        name = type(controller).__name__
+        raise ParameterError(
+            f"{name} cannot restart from a saved state: it has no memory() and set_memory() "
+            "to keep and restore what it remembers",
+            field="controller",
+            value=name,
+        )
+    set_memory(dict(memory))
+
+
+def checked_memory(
+    controller: object, memory: Mapping[str, float], names: Iterable[str]
+) -> dict[str, float]:
+    """``memory`` as floats in the order of ``names``, which it must hold exactly.
+
+    Raises:
+        ParameterError: Naming the controller and the fields missing, or those it does
+            not keep.
+    """
+    names = tuple(names)
+    who = type(controller).__name__
+    missing = [n for n in names if n not in memory]
+    unknown = sorted(set(memory) - set(names))
+    if missing or unknown:
+        if not names:
+            what = f"keeps no memory, but was given {_listed(unknown)}"
+        elif missing:
+            what = f"memory lacks {_listed(missing)}"
+        else:
+            what = f"memory has no fields {_listed(unknown)}"
+        raise ParameterError(f"{who} {what}", field="memory", value=dict(memory))
+    return {n: float(memory[n]) for n in names}
+
+
+def _listed(names: list[str], most: int = 4) -> str:
+    """``'a', 'b'`` (at most ``most`` names, then how many more)."""
+    shown = ", ".join(repr(n) for n in names[:most])
+    return shown if len(names) <= most else f"{shown} and {len(names) - most} more"

@@ -25,13 +25,14 @@ its gain), the choices are documented at :class:`~hopperpin.params.FlightPlan` a
 from __future__ import annotations
 
 import math
+from dataclasses import asdict
+from typing import Any
 
 import numpy as np
 
 from hopperpin import seam
-from hopperpin.control.base import Phase
+from hopperpin.control.base import Phase, checked_memory
 from hopperpin.control.sensing import LegSensor, leg_inverse_kinematics
-from hopperpin.exceptions import ParameterError
 from hopperpin.params import ControllerParams, FlightPlan, GroundProfile
 from hopperpin.robot.dynamics import flight_joint_torques
 from hopperpin.robot.model import HopperModel
@@ -131,6 +132,13 @@ class HoppingController:
             self._foothold_z = s.sole_z[lower] - s.sole_heights[lower]
         self._start_flight(t, q, v)
 
+    def compiled_spec(self) -> tuple[str, dict[str, Any]] | None:
+        """The compiled engine's ``hopping`` controller with these parameters; None for a
+        subclass, which the engine calls back in Python (it may override ``compute``)."""
+        if type(self) is not HoppingController:
+            return None
+        return "hopping", {"params": asdict(self.params), "plan": asdict(self.plan)}
+
     def memory(self) -> dict[str, float]:
         """What the controller remembers between calls (:data:`MEMORY_FIELDS`)."""
         return {
@@ -163,13 +171,12 @@ class HoppingController:
         }
 
     def set_memory(self, memory: dict[str, float]) -> None:
-        """Restore what :meth:`memory` returned (every field of :data:`MEMORY_FIELDS`)."""
-        missing = set(MEMORY_FIELDS) - set(memory)
-        if missing:
-            raise ParameterError(
-                f"controller memory lacks {sorted(missing)}", field="memory", value=memory
-            )
-        m = {k: float(memory[k]) for k in MEMORY_FIELDS}
+        """Restore what :meth:`memory` returned (every field of :data:`MEMORY_FIELDS`).
+
+        Raises:
+            ParameterError: A field missing or unknown, naming them.
+        """
+        m = checked_memory(self, memory, MEMORY_FIELDS)
         self.phase = Phase(int(m["phase"]))
         self.hops = int(m["hops"])
         self._armed = bool(m["armed"])

@@ -1,9 +1,24 @@
 """Controllers without a gait: the joints held by the PD of eq. (21), no torque, or a torque
-set from outside and held (for a policy that acts between calls, e.g. a learning agent)."""
+set from outside and held (for a policy that acts between calls, e.g. a learning agent).
+
+Each runs inside the compiled engine (``compiled_spec``; ``src/control/passive.hpp``) and
+keeps the memory the seam declares for its kind (:data:`hopperpin.seam.COMPILED_CONTROLLERS`):
+a joint hold its held angles, the others nothing.
+"""
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+
+from hopperpin import seam
+from hopperpin.control.base import checked_memory
+
+#: A joint hold's memory: the held angles (theta1, theta2, theta3) [rad].
+JOINT_HOLD_MEMORY: tuple[str, ...] = seam.memory_fields("joint_hold")
+#: A held torque keeps no memory (its torque is set from outside).
+HELD_TORQUE_MEMORY: tuple[str, ...] = seam.memory_fields("held_torque")
 
 
 class JointHold:
@@ -34,6 +49,25 @@ class JointHold:
         """Implements eq. (21) with a constant reference."""
         return self.kp * (self.angles - q[3:6]) - self.kd * v[3:6]
 
+    def memory(self) -> dict[str, float]:
+        """The held angles, ``angle1..3`` [rad]."""
+        return {name: float(x) for name, x in zip(JOINT_HOLD_MEMORY, self.angles, strict=True)}
+
+    def set_memory(self, memory: dict[str, float]) -> None:
+        """Hold the angles of a saved :meth:`memory`.
+
+        Raises:
+            ParameterError: A field missing or unknown, naming them.
+        """
+        self.angles = np.array(list(checked_memory(self, memory, JOINT_HOLD_MEMORY).values()))
+
+    def compiled_spec(self) -> tuple[str, dict[str, Any]] | None:
+        """The compiled engine's ``joint_hold`` controller; None for a subclass."""
+        if type(self) is not JointHold:
+            return None
+        angles = None if self.fixed_angles is None else self.fixed_angles.tolist()
+        return "joint_hold", {"angles": angles, "kp": self.kp, "kd": self.kd}
+
 
 class HeldTorque:
     """Applies the torques last given to :meth:`set`, held until the next (zero at first).
@@ -56,6 +90,24 @@ class HeldTorque:
         """The held torques."""
         return self.torque.copy()
 
+    def memory(self) -> dict[str, float]:
+        """Nothing: the torque is set from outside, not remembered."""
+        return {}
+
+    def set_memory(self, memory: dict[str, float]) -> None:
+        """Accepts only an empty memory.
+
+        Raises:
+            ParameterError: A non-empty one, naming its fields.
+        """
+        checked_memory(self, memory, HELD_TORQUE_MEMORY)
+
+    def compiled_spec(self) -> tuple[str, dict[str, Any]] | None:
+        """The compiled engine's ``held_torque`` controller; None for a subclass."""
+        if type(self) is not HeldTorque:
+            return None
+        return "held_torque", {"torque": self.torque.tolist()}
+
 
 class ZeroTorque:
     """All joint torques zero: a limp robot."""
@@ -66,3 +118,21 @@ class ZeroTorque:
     def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
         """Zero torques."""
         return np.zeros(3)
+
+    def memory(self) -> dict[str, float]:
+        """Nothing to remember."""
+        return {}
+
+    def set_memory(self, memory: dict[str, float]) -> None:
+        """Accepts only an empty memory.
+
+        Raises:
+            ParameterError: A non-empty one, naming its fields.
+        """
+        checked_memory(self, memory, HELD_TORQUE_MEMORY)
+
+    def compiled_spec(self) -> tuple[str, dict[str, Any]] | None:
+        """The compiled engine's ``held_torque`` controller at zero; None for a subclass."""
+        if type(self) is not ZeroTorque:
+            return None
+        return "held_torque", {"torque": [0.0, 0.0, 0.0]}

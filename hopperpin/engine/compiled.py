@@ -32,9 +32,16 @@ from typing import Any
 import numpy as np
 
 from hopperpin import seam
-from hopperpin.control.base import Controller, checked_torques, telemetry
-from hopperpin.control.hopping import MEMORY_FIELDS, HoppingController
-from hopperpin.control.passive import HeldTorque, JointHold, ZeroTorque
+from hopperpin.control.base import (
+    Controller,
+    checked_memory,
+    checked_torques,
+    compiled_spec,
+    controller_memory,
+    restore_memory,
+    telemetry,
+)
+from hopperpin.control.hopping import HoppingController
 from hopperpin.engine.hops import HOP_DTYPE, HOP_FIELDS
 from hopperpin.engine.recording import (
     STATUS_NAMES,
@@ -60,8 +67,9 @@ def load_engine() -> ModuleType:
     """The compiled extension ``hopperpin._engine``, imported once.
 
     Raises:
-        EngineUnavailable: It is not built, does not load, or was built against another
-            version of Pinocchio than the one installed.
+        EngineUnavailable: It is not built, does not load, was built against another
+            version of Pinocchio than the one installed, or from another declaration of the
+            seam than :mod:`hopperpin.seam` (a stale build; :func:`check_build`).
     """
     if _ENGINE:
         return _ENGINE[0]
@@ -81,8 +89,63 @@ def load_engine() -> ModuleType:
             f"the compiled engine was built against Pinocchio {built} but Pinocchio {found} "
             f"is installed; install pin=={built} or rebuild hopperpin"
         )
+    check_build(getattr(_engine, "SEAM", None))
     _ENGINE.append(_engine)
     return _engine
+
+
+def check_build(built: Any) -> None:
+    """Check what the extension was built with (its ``SEAM``) against the seam's
+    declaration (:func:`hopperpin.seam.tables`): the loop channels with their widths and
+    types, the code tables, the hop fields, each compiled controller's memory fields, the
+    settings and the constants.
+
+    Raises:
+        EngineUnavailable: They differ, naming the first difference.
+    """
+    if not isinstance(built, dict):
+        difference = "it exports no seam"
+    else:
+        difference = _first_difference(built, seam.tables(), "")
+    if difference is not None:
+        raise EngineUnavailable(
+            f"the compiled engine was built from another hopperpin/seam.py ({difference}); "
+            "rebuild it: pip install -e . in a clone"
+        )
+
+
+def _short(value: Any) -> str:
+    text = repr(value)
+    return text if len(text) <= 40 else text[:37] + "..."
+
+
+def _first_difference(built: Any, declared: Any, where: str) -> str | None:
+    """Where ``built`` first differs from ``declared``: dicts key by key, lists item by
+    item (an item whole); None if they agree."""
+    if isinstance(declared, dict):
+        if not isinstance(built, dict):
+            return f"{where or 'its seam'} is not a table"
+        for key, value in declared.items():
+            if key not in built:
+                return f"{where}{key} is missing"
+            found = _first_difference(built[key], value, f"{where}{key}.")
+            if found is not None:
+                return found
+        extra = [key for key in built if key not in declared]
+        return None if not extra else f"{where}{extra[0]} is not in the seam"
+    name = where.rstrip(".")
+    if isinstance(declared, list):
+        items = [tuple(x) if isinstance(x, list) else x for x in built]
+        for i, want in enumerate(declared):
+            got = items[i] if i < len(items) else None
+            if got != want:
+                return f"{name}[{i}] is {_short(got)}, the seam declares {_short(want)}"
+        if len(items) > len(declared):
+            return f"{name}[{len(declared)}] is {_short(items[len(declared)])}, not in the seam"
+        return None
+    if built == declared:
+        return None
+    return f"{name} is {_short(built)}, the seam declares {_short(declared)}"
 
 
 def robot_description(hopper: HopperModel) -> dict[str, Any]:
@@ -127,8 +190,9 @@ def engine_settings(sim: SimParams) -> dict[str, Any]:
 
 
 def is_native(controller: Controller) -> bool:
-    """True if the engine runs this controller itself (a shipped class, not a subclass)."""
-    return type(controller) in (HoppingController, JointHold, ZeroTorque, HeldTorque)
+    """True if the engine runs this controller itself (its ``compiled_spec()`` names a
+    compiled controller: the shipped classes, not a subclass)."""
+    return compiled_spec(controller) is not None
 
 
 #: Runs of at most this many hopper-steps run in the calling thread (about 50 ms).
@@ -169,6 +233,10 @@ class CompiledBatch:
         self._engine = load_engine()
         self._batch = self._engine.Batch(robot_description(hopper), engine_settings(sim))
         self.controllers: list[Controller] = []
+        # Each hopper's compiled controller kind (None: called back in Python), and the
+        # names of its memory's values (a Python controller's as its memory() gave them).
+        self._kinds: list[str | None] = []
+        self._memory_names: list[list[str]] = []
 
     def __len__(self) -> int:
         return len(self.controllers)
@@ -180,21 +248,25 @@ class CompiledBatch:
         ``profile`` is not used here).
         """
         g = _world(ground, pushes)
-        b = self._batch
-        kind = type(controller)
-        if kind is HoppingController:
-            index = b.add_hopping(g, asdict(controller.params), asdict(controller.plan))
-        elif kind is JointHold:
-            fixed = controller.fixed_angles
-            angles = None if fixed is None else fixed.tolist()
-            index = b.add_joint_hold(g, angles, controller.kp, controller.kd)
-        elif kind is HeldTorque:
-            index = b.add_held_torque(g, controller.torque.tolist())
-        elif kind is ZeroTorque:
-            index = b.add_held_torque(g, [0.0, 0.0, 0.0])
+        spec = compiled_spec(controller)
+        names: list[str] = []
+        if spec is None:
+            index = self._batch.add_callback(g, *_callbacks(controller, names))
         else:
-            index = b.add_callback(g, *_callbacks(controller))
+            kind, params = spec
+            if kind not in seam.COMPILED_CONTROLLERS:
+                raise ParameterError(
+                    f"{type(controller).__name__}.compiled_spec() names the compiled controller "
+                    f"{kind!r}, which the engine does not have (it has "
+                    f"{', '.join(seam.COMPILED_CONTROLLERS)})",
+                    field="controller",
+                    value=kind,
+                )
+            index = self._batch.add_native(g, kind, params)
+            names.extend(seam.memory_fields(kind))
         self.controllers.append(controller)
+        self._kinds.append(None if spec is None else spec[0])
+        self._memory_names.append(names)
         return index
 
     def set_torque(self, index: int, torque: np.ndarray) -> None:
@@ -305,12 +377,28 @@ class CompiledBatch:
 
     def apexes(self, index: int) -> list[HopperState]:
         """The flight apexes hopper ``index`` passed, each located inside its step."""
-        controller = self.controllers[index]
-        return [_state_from(d, controller) for d in self._batch.apexes(index)]
+        return [self._state_from(index, d) for d in self._batch.apexes(index)]
 
     def set_state(self, index: int, state: HopperState) -> None:
         """Continue hopper ``index`` from ``state`` (see
-        :meth:`hopperpin.engine.reference.ReferenceHopper.set_state`)."""
+        :meth:`hopperpin.engine.reference.ReferenceHopper.set_state`).
+
+        Raises:
+            ParameterError: The controller's memory in ``state`` lacks a field of the
+                controller's or has one it does not keep; or the controller is a Python one
+                without ``memory()`` and ``set_memory()``.
+        """
+        controller = self.controllers[index]
+        kind = self._kinds[index]
+        if kind is None:
+            # A Python controller's memory is its own, restored here before the engine
+            # calls it there.
+            restore_memory(controller, state.controller)
+            values: list[float] = []
+        else:
+            values = list(
+                checked_memory(controller, state.controller, seam.memory_fields(kind)).values()
+            )
         self._batch.set_state(
             index,
             {
@@ -319,13 +407,30 @@ class CompiledBatch:
                 "v": list(map(float, state.v)),
                 "a": list(map(float, state.a)),
                 "ground": list(map(float, state.ground)),
-                "memory": _memory_vector(state.controller, self.controllers[index]),
+                "memory": values,
             },
         )
 
     def memory(self, index: int) -> dict[str, float]:
         """The memory of hopper ``index``'s controller now (empty for those without)."""
-        return _memory_dict(self._batch.memory(index), self.controllers[index])
+        return self._memory_dict(index, self._batch.memory(index))
+
+    def _memory_dict(self, index: int, values: list[float]) -> dict[str, float]:
+        """The memory values of hopper ``index``'s controller, by name."""
+        if not values:
+            return {}
+        names = self._memory_names[index]
+        return dict(zip(names, map(float, values), strict=True))
+
+    def _state_from(self, index: int, d: dict[str, Any]) -> HopperState:
+        return HopperState(
+            t=float(d["t"]),
+            q=tuple(d["q"]),
+            v=tuple(d["v"]),
+            a=tuple(d["a"]),
+            ground=tuple(d["ground"]),
+            controller=self._memory_dict(index, d["memory"]),
+        )
 
     def set_stop_at_apexes(self, count: int, index: int | None = None) -> None:
         """Stop hopper ``index`` (every hopper: None) as ``completed`` once it has passed
@@ -394,43 +499,18 @@ def _world(ground: GroundParams, pushes: Sequence[Push]) -> dict[str, Any]:
     }
 
 
-def _memory_dict(vector: list[float], controller: Controller) -> dict[str, float]:
-    if type(controller) is HoppingController:
-        return dict(zip(MEMORY_FIELDS, map(float, vector), strict=True))
-    if type(controller) is JointHold:
-        return {f"angle{j + 1}": float(x) for j, x in enumerate(vector)}
-    return {}
-
-
-def _memory_vector(memory: dict[str, float], controller: Controller) -> list[float]:
-    if type(controller) is HoppingController:
-        missing = set(MEMORY_FIELDS) - set(memory)
-        if missing:
-            raise ParameterError(
-                f"controller memory lacks {sorted(missing)}", field="controller", value=memory
-            )
-        return [float(memory[k]) for k in MEMORY_FIELDS]
-    if type(controller) is JointHold and memory:
-        return [float(memory[f"angle{j + 1}"]) for j in range(3)]
-    return []
-
-
-def _state_from(d: dict[str, Any], controller: Controller) -> HopperState:
-    return HopperState(
-        t=float(d["t"]),
-        q=tuple(d["q"]),
-        v=tuple(d["v"]),
-        a=tuple(d["a"]),
-        ground=tuple(d["ground"]),
-        controller=_memory_dict(d["memory"], controller),
-    )
-
-
 def _callbacks(
-    controller: Controller,
-) -> tuple[Callable[..., None], Callable[..., tuple], Callable[..., float] | None]:
-    """reset(t, q, v), compute(t, q, v) and event_value(q, v) (or None) for the engine,
-    around a Python controller."""
+    controller: Controller, names: list[str]
+) -> tuple[
+    Callable[..., None],
+    Callable[..., tuple],
+    Callable[..., float] | None,
+    Callable[[], list[float]] | None,
+]:
+    """reset(t, q, v), compute(t, q, v), event_value(q, v) (or None) and memory() (or None)
+    for the engine, around a Python controller. The memory's values cross in the order of
+    its first ``memory()``, whose names fill ``names``; a later one with other names is
+    refused."""
 
     def reset(t: float, q: list[float], v: list[float]) -> None:
         controller.reset(t, np.array(q), np.array(v))
@@ -452,4 +532,23 @@ def _callbacks(
         assert event is not None
         return float(event(np.array(q), np.array(v)))
 
-    return reset, compute, None if event is None else event_value
+    def memory() -> list[float]:
+        m = controller_memory(controller)
+        if not names:
+            names.extend(m)
+        elif list(m) != names:
+            raise ParameterError(
+                f"{type(controller).__name__}.memory() changed its fields from "
+                f"{len(names)} to {len(m)}: it must give the same names every time",
+                field="controller",
+                value=list(m),
+            )
+        return list(m.values())
+
+    has_memory = getattr(controller, "memory", None) is not None
+    return (
+        reset,
+        compute,
+        None if event is None else event_value,
+        memory if has_memory else None,
+    )

@@ -353,9 +353,10 @@ class HopperState:
         a: Acceleration of the last step (the midpoint scheme extrapolates the next
             step's mid-step velocity with it), 6 floats.
         ground: ``(x_g heel, z_g heel, x_g toe, z_g toe)`` ground displacements [m].
-        controller: The controller's memory (for the hopping controller the fields of
-            :data:`hopperpin.control.hopping.MEMORY_FIELDS`; for a joint hold the held
-            angles ``angle1..3``; empty for the others).
+        controller: The controller's memory, its ``memory()`` (a compiled controller's
+            fields are those :data:`hopperpin.seam.COMPILED_CONTROLLERS` declares for its
+            kind: the hopping controller's :data:`hopperpin.control.hopping.MEMORY_FIELDS`,
+            a joint hold's held angles ``angle1..3``, none for a held torque).
     """
 
     t: float

@@ -23,9 +23,14 @@ from typing import Any
 
 import numpy as np
 
-from hopperpin.control.base import Controller, checked_torques, telemetry
+from hopperpin.control.base import (
+    Controller,
+    checked_torques,
+    controller_memory,
+    restore_memory,
+    telemetry,
+)
 from hopperpin.control.hopping import HoppingController
-from hopperpin.control.passive import JointHold
 from hopperpin.engine import integrators
 from hopperpin.engine.hops import HopRecorder
 from hopperpin.engine.integrators import StepState
@@ -300,20 +305,13 @@ class ReferenceHopper:
         if theta is None or previous is None:
             return False
         t0, s0 = previous
-        self.apexes.append(interpolate_state(t0, s0, self.t, s, theta, self._memory()))
+        memory = controller_memory(self.controller)
+        self.apexes.append(interpolate_state(t0, s0, self.t, s, theta, memory))
         if self.stop_at_apexes and len(self.apexes) >= self.stop_at_apexes:
             apex = self.apexes[-1]
             self._set_stop("completed", Cause.APEX, [float(len(self.apexes)), apex.t])
             return True
         return False
-
-    def _memory(self) -> dict[str, float]:
-        c = self.controller
-        if isinstance(c, HoppingController):
-            return c.memory()
-        if isinstance(c, JointHold):
-            return {f"angle{j + 1}": float(c.angles[j]) for j in range(3)}
-        return {}
 
     def _start_afresh(self, t0: float) -> None:
         """A run's bookkeeping afresh from time t0 (:meth:`reset` and :meth:`set_state`)."""
@@ -329,7 +327,13 @@ class ReferenceHopper:
     def set_state(self, state: HopperState) -> None:
         """Continue from ``state`` (an apex, or a state read earlier): the robot, the ground
         and the controller's memory as given, the step count, events and hop record
-        afresh. The controller is not reset but called once there, as at :meth:`reset`."""
+        afresh. The controller is not reset but called once there, as at :meth:`reset`.
+
+        Raises:
+            ParameterError: The controller cannot take the memory in ``state`` (a field
+                missing or unknown; a controller without ``memory()`` and ``set_memory()``).
+        """
+        restore_memory(self.controller, state.controller)
         self.state = StepState(
             q=np.array(state.q, dtype=float),
             v=np.array(state.v, dtype=float),
@@ -337,11 +341,6 @@ class ReferenceHopper:
             ground=list(map(float, state.ground)),
         )
         self._start_afresh(float(state.t))
-        c = self.controller
-        if isinstance(c, HoppingController):
-            c.set_memory(state.controller)
-        elif isinstance(c, JointHold) and state.controller:
-            c.angles = np.array([state.controller[f"angle{j + 1}"] for j in range(3)])
         self._call_controller()
         self.state.tau = self.control[0].copy()
         self._observe(None)

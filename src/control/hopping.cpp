@@ -27,7 +27,7 @@ using ConstRef = Eigen::Ref<const Eigen::VectorXd>;
 }  // namespace
 
 void HoppingController::reset(double t, const double* q, const double* v) {
-  HoppingMemory& m = memory;
+  HoppingMemory& m = memory_;
   m.phase = kFlight;
   m.stance_duration = p_.stance_duration_guess;
   m.touchdown_time = std::numeric_limits<double>::quiet_NaN();
@@ -51,7 +51,7 @@ void HoppingController::reset(double t, const double* q, const double* v) {
 }
 
 void HoppingController::on_touchdown(double t, const double* q) {
-  HoppingMemory& m = memory;
+  HoppingMemory& m = memory_;
   const double x_hip = q[0] + s_.leg[0];
   m.stance_impulse = 0.0;
   const double weight = r_->total_mass * r_->gravity;
@@ -76,42 +76,42 @@ void HoppingController::on_touchdown(double t, const double* q) {
 }
 
 void HoppingController::start_flight(double t, const double* q, const double* v) {
-  HoppingMemory& m = memory;
+  HoppingMemory& m = memory_;
   s_.update(*r_, q, v, terrain_, chain_);
   m.flight_start = t;
   m.angle0 = std::atan2(s_.leg[0], s_.leg[1]);
   m.length0 = length(s_.leg[0], s_.leg[1]);
-  m.com0[0] = s_.com[0];
-  m.com0[1] = s_.com[1];
-  m.com_velocity0[0] = s_.com_velocity[0];
-  m.com_velocity0[1] = s_.com_velocity[1];
-  m.hip_offset[0] = q[0] + s_.leg[0] - m.com0[0];
-  m.hip_offset[1] = q[1] + s_.leg[1] - m.com0[1];
+  m.com0_x = s_.com[0];
+  m.com0_z = s_.com[1];
+  m.com_velocity0_x = s_.com_velocity[0];
+  m.com_velocity0_z = s_.com_velocity[1];
+  m.hip_offset_x = q[0] + s_.leg[0] - m.com0_x;
+  m.hip_offset_z = q[1] + s_.leg[1] - m.com0_z;
   const double L0 = p_.leg_rest_length;
-  const double x_f = clipped_placement(m.com_velocity0[0]);
-  double z_td = r_->sole_depth + std::sqrt(L0 * L0 - x_f * x_f) - m.hip_offset[1];
+  const double x_f = clipped_placement(m.com_velocity0_x);
+  double z_td = r_->sole_depth + std::sqrt(L0 * L0 - x_f * x_f) - m.hip_offset_z;
   z_td += m.foothold_z;
-  const double zc = m.com0[1], zd = m.com_velocity0[1];
+  const double zc = m.com0_z, zd = m.com_velocity0_z;
   const double g = r_->gravity;
   const double disc = zd * zd + 2.0 * g * (zc - z_td);
   const double t_flight = disc > 0.0 ? (zd + std::sqrt(disc)) / g : 0.0;
   m.touchdown_eta = t + t_flight;
-  predicted_hip(m.touchdown_eta, m.touchdown_hip[0], m.touchdown_hip[1]);
+  predicted_hip(m.touchdown_eta, m.touchdown_hip_x, m.touchdown_hip_z);
   m.swing_time = std::max(plan_.min_swing_time, plan_.swing_fraction * t_flight);
 }
 
 void HoppingController::predicted_hip(double t, double& x, double& z) const {
-  const HoppingMemory& m = memory;
+  const HoppingMemory& m = memory_;
   const double dt = t - m.flight_start;
-  x = m.com0[0] + m.hip_offset[0] + m.com_velocity0[0] * dt;
-  z = m.com0[1] + m.hip_offset[1] + (m.com_velocity0[1] - 0.5 * r_->gravity * dt) * dt;
+  x = m.com0_x + m.hip_offset_x + m.com_velocity0_x * dt;
+  z = m.com0_z + m.hip_offset_z + (m.com_velocity0_z - 0.5 * r_->gravity * dt) * dt;
 }
 
 double HoppingController::foot_placement(double xd) const {
   const double error =
       std::min(p_.max_speed_error, std::max(-p_.max_speed_error, xd - p_.desired_speed));
-  return xd * memory.stance_duration / 2.0 + p_.foot_placement_gain * error +
-         memory.placement_offset;
+  return xd * memory_.stance_duration / 2.0 + p_.foot_placement_gain * error +
+         memory_.placement_offset;
 }
 
 double HoppingController::clipped_placement(double xd) const {
@@ -126,7 +126,7 @@ double HoppingController::touchdown_angle(double xd) const {
 }
 
 void HoppingController::leg_reference(double t, double angle_td, double& dx, double& dz) const {
-  const HoppingMemory& m = memory;
+  const HoppingMemory& m = memory_;
   const double L0 = p_.leg_rest_length;
   const double s = (t - m.flight_start) / m.swing_time;
   const double b = min_jerk(s);
@@ -145,7 +145,7 @@ void HoppingController::leg_reference(double t, double angle_td, double& dx, dou
     if (w > 0.0) {
       double hx, hz;
       predicted_hip(t, hx, hz);
-      const double Hx = m.touchdown_hip[0], Hz = m.touchdown_hip[1];
+      const double Hx = m.touchdown_hip_x, Hz = m.touchdown_hip_z;
       const double k = plan_.landing_match * w;
       dx -= k * (Hx - hx);
       dz -= k * (Hz - hz);
@@ -204,7 +204,7 @@ double HoppingController::thrust_stiffness(const double* q) const {
   if (!p_.height_control) return p_.decompression_stiffness;
   const double delta = p_.leg_rest_length - length(s_.leg[0], s_.leg[1]);
   if (delta <= 1e-6) return p_.decompression_stiffness;
-  const double z_hip = q[1] + s_.leg[1] - memory.foothold_z;
+  const double z_hip = q[1] + s_.leg[1] - memory_.foothold_z;
   const double lift =
       r_->total_mass * r_->gravity * (p_.apex_height - z_hip) - p_.spring_preload * delta;
   const double K = 2.0 * lift / (delta * delta);
@@ -213,7 +213,7 @@ double HoppingController::thrust_stiffness(const double* q) const {
 
 void HoppingController::stance_torque(double t, const double* q, const double* v,
                                       ControlOutput& out) {
-  HoppingMemory& m = memory;
+  HoppingMemory& m = memory_;
   const double K_s = m.phase == kCompression ? p_.compression_stiffness : m.decompression_stiffness;
   const double L = length(s_.leg[0], s_.leg[1]);
   const double e_x = s_.leg[0] / L, e_z = s_.leg[1] / L;
@@ -253,7 +253,7 @@ void HoppingController::stance_torque(double t, const double* q, const double* v
     lower = std::min(lower, 0.0);
     const bool bounded = !(lower <= tau3 && tau3 <= upper);
     tau3 = std::min(std::max(tau3, lower), upper);
-    const double z_hip = q[1] + s_.leg[1] - memory.foothold_z;
+    const double z_hip = q[1] + s_.leg[1] - memory_.foothold_z;
     const double offset = x_t + (f_z > 0.0 ? w * tau3 / f_z : 0.0);
     const double F_x = f_z * (s_.leg[0] - offset) / z_hip;
     out.tau[0] = J[0][0] * F_x + J[1][0] * f_z + tau3;
@@ -278,10 +278,10 @@ void HoppingController::stance_torque(double t, const double* q, const double* v
 
 double HoppingController::current_event_value() const {
   const double lowest = std::min(s_.sole_heights[0], s_.sole_heights[1]);
-  if (memory.phase == kFlight) {
-    return memory.armed ? lowest - p_.touchdown_height : std::numeric_limits<double>::infinity();
+  if (memory_.phase == kFlight) {
+    return memory_.armed ? lowest - p_.touchdown_height : std::numeric_limits<double>::infinity();
   }
-  if (memory.phase == kCompression) return -s_.hip_velocity[1];
+  if (memory_.phase == kCompression) return -s_.hip_velocity[1];
   return std::min(p_.leg_rest_length - length(s_.leg[0], s_.leg[1]), p_.touchdown_height - lowest);
 }
 
@@ -292,7 +292,7 @@ double HoppingController::event_value(const double* q, const double* v) {
 
 void HoppingController::compute(double t, const double* q, const double* v,
                                 pinocchio::Data& data, ControlOutput& out) {
-  HoppingMemory& m = memory;
+  HoppingMemory& m = memory_;
   s_.update(*r_, q, v, terrain_, chain_);
   if (m.phase == kFlight) {
     if (!m.armed && std::min(s_.sole_heights[0], s_.sole_heights[1]) > plan_.rearm_height) {

@@ -13,6 +13,7 @@
 
 #include <pinocchio/multibody/data.hpp>
 
+#include "control/memory.hpp"
 #include "control/sensing.hpp"
 #include "generated/seam.hpp"  // Phase, kReferenceStep
 #include "robot/chain.hpp"
@@ -52,95 +53,92 @@ struct ControlOutput {
   double event_value = 0.0;
 };
 
-// Everything the hopping controller remembers between calls (the Python
-// reference's attributes of the same names).
+// Everything the hopping controller remembers between calls: the fields of the seam's
+// "hopping" memory (hopperpin/seam.py), the Python reference's attributes of the same
+// names.
 struct HoppingMemory {
-  int phase = kFlight;
-  int hops = 0;
-  bool armed = false;
-  double stance_duration = 0.0;
-  double touchdown_time = 0.0;
-  double touchdown_x = 0.0;
-  double last_mean_speed = 0.0;
-  double decompression_stiffness = 0.0;
-  double placement_offset = 0.0;
-  double stance_impulse = 0.0;
-  double impulse_target = 0.0;
-  double last_time = 0.0;
-  // The flight plan, set at lift-off.
-  double flight_start = 0.0;
-  double angle0 = 0.0;
-  double length0 = 0.0;
-  double com0[2] = {0.0, 0.0};
-  double com_velocity0[2] = {0.0, 0.0};
-  double hip_offset[2] = {0.0, 0.0};
-  double touchdown_eta = 0.0;
-  double touchdown_hip[2] = {0.0, 0.0};
-  double swing_time = 0.0;
-  double foothold_z = 0.0;  // the last foothold's height (heights_from_foothold)
+  HOPPERPIN_MEMORY_STRUCT(HOPPERPIN_MEMORY_HOPPING)
 };
 
-// The memory as a vector in the order of hopperpin.control.hopping.MEMORY_FIELDS.
-inline std::vector<double> memory_vector(const HoppingMemory& m) {
-  return {static_cast<double>(m.phase), static_cast<double>(m.hops), m.armed ? 1.0 : 0.0,
-          m.stance_duration, m.touchdown_time, m.touchdown_x, m.last_mean_speed,
-          m.decompression_stiffness, m.placement_offset, m.stance_impulse, m.impulse_target,
-          m.last_time, m.flight_start, m.angle0, m.length0, m.com0[0], m.com0[1],
-          m.com_velocity0[0], m.com_velocity0[1], m.hip_offset[0], m.hip_offset[1],
-          m.touchdown_eta, m.touchdown_hip[0], m.touchdown_hip[1], m.swing_time,
-          m.foothold_z};
-}
-constexpr std::size_t kMemoryFields = 26;
-
-inline void set_memory_vector(HoppingMemory& m, const std::vector<double>& x) {
-  if (x.size() != kMemoryFields) return;
-  m.phase = static_cast<int>(x[0]);
-  m.hops = static_cast<int>(x[1]);
-  m.armed = x[2] != 0.0;
-  m.stance_duration = x[3];
-  m.touchdown_time = x[4];
-  m.touchdown_x = x[5];
-  m.last_mean_speed = x[6];
-  m.decompression_stiffness = x[7];
-  m.placement_offset = x[8];
-  m.stance_impulse = x[9];
-  m.impulse_target = x[10];
-  m.last_time = x[11];
-  m.flight_start = x[12];
-  m.angle0 = x[13];
-  m.length0 = x[14];
-  m.com0[0] = x[15];
-  m.com0[1] = x[16];
-  m.com_velocity0[0] = x[17];
-  m.com_velocity0[1] = x[18];
-  m.hip_offset[0] = x[19];
-  m.hip_offset[1] = x[20];
-  m.touchdown_eta = x[21];
-  m.touchdown_hip[0] = x[22];
-  m.touchdown_hip[1] = x[23];
-  m.swing_time = x[24];
-  m.foothold_z = x[25];
+// The gains, read by name (the fields of hopperpin.params.ControllerParams and FlightPlan).
+template <class Reader>
+ControllerParams read_controller_params(Reader& f) {
+  ControllerParams p;
+  p.flight_kp = f.num("flight_kp");
+  p.flight_kd = f.num("flight_kd");
+  p.compression_stiffness = f.num("compression_stiffness");
+  p.decompression_stiffness = f.num("decompression_stiffness");
+  p.leg_rest_length = f.num("leg_rest_length");
+  p.spring_preload = f.num("spring_preload");
+  p.stance_kp = f.num("stance_kp");
+  p.stance_kd = f.num("stance_kd");
+  p.desired_speed = f.num("desired_speed");
+  p.foot_placement_gain = f.num("foot_placement_gain");
+  p.max_speed_error = f.num("max_speed_error");
+  p.foot_placement_integral_gain = f.num("foot_placement_integral_gain");
+  p.stance_duration_guess = f.num("stance_duration_guess");
+  p.apex_height = f.num("apex_height");
+  p.minimum_decompression_stiffness = f.num("minimum_decompression_stiffness");
+  p.height_control = f.flag("height_control");
+  p.flight_feedforward = f.flag("flight_feedforward");
+  p.zmp_control = f.flag("zmp_control");
+  p.zmp_heel_target = f.num("zmp_heel_target");
+  p.zmp_toe_target = f.num("zmp_toe_target");
+  p.zmp_split = f.num("zmp_split");
+  p.support_margin = f.num("support_margin");
+  p.touchdown_height = f.num("touchdown_height");
+  p.heights_from_foothold = f.flag("heights_from_foothold");
+  f.done();
+  return p;
 }
 
+template <class Reader>
+FlightPlan read_flight_plan(Reader& f) {
+  FlightPlan p;
+  p.swing_fraction = f.num("swing_fraction");
+  p.retraction = f.num("retraction");
+  p.min_swing_time = f.num("min_swing_time");
+  p.rearm_height = f.num("rearm_height");
+  p.landing_match = f.num("landing_match");
+  p.landing_time = f.num("landing_time");
+  f.done();
+  return p;
+}
+
+// A compiled controller (src/control/registry.hpp lists the members every one has).
 class HoppingController {
  public:
+  using Memory = HoppingMemory;
+
   HoppingController(const Robot* robot, const ControllerParams& p, const FlightPlan& plan)
       : r_(robot), p_(p), plan_(plan) {}
+  // From {"params": ControllerParams' fields, "plan": FlightPlan's}.
+  template <class Reader>
+  static HoppingController from_params(const Robot* robot, Reader& f) {
+    auto params = f.table("params");
+    auto plan = f.table("plan");
+    return HoppingController(robot, read_controller_params(params), read_flight_plan(plan));
+  }
 
+  // The ground the foot switch senses (null: flat, z = 0), and the hopper's chain at its
+  // last state, shared with the hop record (null: none).
+  void attach(const Terrain* terrain, ChainCache* chain) {
+    terrain_ = terrain;
+    chain_ = chain;
+  }
   void reset(double t, const double* q, const double* v);
   // The torques at time t for state (q, v); `data` is a workspace for the
   // feedforward's CRBA and RNEA.
   void compute(double t, const double* q, const double* v, pinocchio::Data& data,
                ControlOutput& out);
+  bool has_event() const { return true; }
   // The switching function of the phase's end at (q, v): > 0 while it holds.
   double event_value(const double* q, const double* v);
+  std::vector<double> memory() const { return memory_vector(memory_); }
+  void set_memory(const std::vector<double>& values) {
+    set_memory_vector(memory_, values, "HoppingController");
+  }
 
-  HoppingMemory memory;
-  ControllerParams& params() { return p_; }
-  // The ground the foot switch senses (null: flat, z = 0).
-  void set_terrain(const Terrain* terrain) { terrain_ = terrain; }
-  // The hopper's chain at its last state, shared with the hop record (null: none).
-  void set_chain_cache(ChainCache* cache) { chain_ = cache; }
   // New gains and plan from now on; the memory is kept.
   void set_params(const ControllerParams& p, const FlightPlan& plan) {
     p_ = p;
@@ -169,6 +167,7 @@ class HoppingController {
   ControllerParams p_;
   FlightPlan plan_;
   LegSensor s_;
+  HoppingMemory memory_;
 };
 
 }  // namespace hopperpin

@@ -41,48 +41,61 @@ int code_of(const std::string& name, const char* const* names, int count,
 }
 
 // Reads the fields of a parameter dict, refusing a missing or unexpected key:
-// the Python dataclass and the C++ struct must name the same fields.
+// the Python dataclass and the C++ struct must name the same fields. (The reader the
+// compiled controllers' from_params take.)
 class Fields {
  public:
-  Fields(const nb::dict& d, const char* what) : d_(d), what_(what) {}
+  Fields(const nb::dict& d, std::string what) : d_(d), what_(std::move(what)) {}
   double num(const char* key) { return nb::cast<double>(get(key)); }
   bool flag(const char* key) { return nb::cast<bool>(get(key)); }
   long whole(const char* key) {
     nb::handle h = get(key);
     if (!nb::isinstance<nb::int_>(h) || nb::isinstance<nb::bool_>(h)) {
-      throw nb::value_error((std::string(what_) + "." + key + " must be an integer").c_str());
+      throw nb::value_error((name(key) + " must be an integer").c_str());
     }
     return nb::cast<long>(h);
   }
+  // Exactly n numbers.
+  std::vector<double> numbers(const char* key, std::size_t n) {
+    auto x = nb::cast<std::vector<double>>(get(key));
+    if (x.size() != n) {
+      throw nb::value_error((name(key) + " must hold " + std::to_string(n) + " numbers, not " +
+                             std::to_string(x.size()))
+                                .c_str());
+    }
+    return x;
+  }
+  bool is_none(const char* key) { return get(key).is_none(); }
+  // A nested dict, read by its own Fields (whose done() the caller calls).
+  Fields table(const char* key) { return Fields(nb::cast<nb::dict>(get(key)), name(key)); }
   // A name of a seam table (`count` names), as its code.
   int code(const char* key, const char* const* names, int count) {
-    return code_of(nb::cast<std::string>(get(key)), names, count, std::string(what_) + "." + key);
+    return code_of(nb::cast<std::string>(get(key)), names, count, name(key));
   }
   // The same, or `none` for None.
   int code_or(const char* key, const char* const* names, int count, int none) {
     nb::handle h = get(key);
     if (h.is_none()) return none;
-    return code_of(nb::cast<std::string>(h), names, count, std::string(what_) + "." + key);
+    return code_of(nb::cast<std::string>(h), names, count, name(key));
   }
   void done() {
     for (auto item : d_) {
       const std::string key = nb::cast<std::string>(item.first);
       if (!used_.count(key)) {
-        throw nb::value_error((std::string(what_) + ": the engine has no field " + key).c_str());
+        throw nb::value_error((what_ + ": the engine has no field " + key).c_str());
       }
     }
   }
 
  private:
+  std::string name(const char* key) const { return what_ + "." + key; }
   nb::handle get(const char* key) {
-    if (!d_.contains(key)) {
-      throw nb::value_error((std::string(what_) + ": missing field " + key).c_str());
-    }
+    if (!d_.contains(key)) throw nb::value_error((what_ + ": missing field " + key).c_str());
     used_.insert(key);
     return d_[key];
   }
   nb::dict d_;  // a reference of its own: callers may pass a temporary
-  const char* what_;
+  std::string what_;
   std::set<std::string> used_;
 };
 
@@ -127,50 +140,6 @@ WorldSpec world_from(const nb::dict& d) {
     w.pushes.push_back(p);
   }
   return w;
-}
-
-ControllerParams controller_from(const nb::dict& d) {
-  Fields f(d, "ControllerParams");
-  ControllerParams p;
-  p.flight_kp = f.num("flight_kp");
-  p.flight_kd = f.num("flight_kd");
-  p.compression_stiffness = f.num("compression_stiffness");
-  p.decompression_stiffness = f.num("decompression_stiffness");
-  p.leg_rest_length = f.num("leg_rest_length");
-  p.spring_preload = f.num("spring_preload");
-  p.stance_kp = f.num("stance_kp");
-  p.stance_kd = f.num("stance_kd");
-  p.desired_speed = f.num("desired_speed");
-  p.foot_placement_gain = f.num("foot_placement_gain");
-  p.max_speed_error = f.num("max_speed_error");
-  p.foot_placement_integral_gain = f.num("foot_placement_integral_gain");
-  p.stance_duration_guess = f.num("stance_duration_guess");
-  p.apex_height = f.num("apex_height");
-  p.minimum_decompression_stiffness = f.num("minimum_decompression_stiffness");
-  p.height_control = f.flag("height_control");
-  p.flight_feedforward = f.flag("flight_feedforward");
-  p.zmp_control = f.flag("zmp_control");
-  p.zmp_heel_target = f.num("zmp_heel_target");
-  p.zmp_toe_target = f.num("zmp_toe_target");
-  p.zmp_split = f.num("zmp_split");
-  p.support_margin = f.num("support_margin");
-  p.touchdown_height = f.num("touchdown_height");
-  p.heights_from_foothold = f.flag("heights_from_foothold");
-  f.done();
-  return p;
-}
-
-FlightPlan plan_from(const nb::dict& d) {
-  Fields f(d, "FlightPlan");
-  FlightPlan p;
-  p.swing_fraction = f.num("swing_fraction");
-  p.retraction = f.num("retraction");
-  p.min_swing_time = f.num("min_swing_time");
-  p.rearm_height = f.num("rearm_height");
-  p.landing_match = f.num("landing_match");
-  p.landing_time = f.num("landing_time");
-  f.done();
-  return p;
 }
 
 // One setting by its C++ type (a setting of another type does not compile).
@@ -279,9 +248,32 @@ class RunHandle {
   std::atomic<long> steps_done_{0};
 };
 
+// numpy's type code of a channel's C++ type.
+template <class T>
+const char* dtype_code();
+template <>
+const char* dtype_code<double>() {
+  return "f8";
+}
+template <>
+const char* dtype_code<int8_t>() {
+  return "i1";
+}
+
 template <typename T>
 T* column(const nb::dict& arrays, const char* name, std::size_t n, long capacity, long width) {
-  auto arr = nb::cast<nb::ndarray<T, nb::c_contig, nb::device::cpu>>(arrays[name]);
+  if (!arrays.contains(name)) {
+    throw nb::value_error((std::string("the log has no channel ") + name).c_str());
+  }
+  // Not converted: a copy of another type would take the samples and be dropped.
+  nb::ndarray<T, nb::c_contig, nb::device::cpu> arr;
+  try {
+    arr = nb::cast<nb::ndarray<T, nb::c_contig, nb::device::cpu>>(arrays[name], false);
+  } catch (const nb::cast_error&) {
+    throw nb::value_error((std::string("log array ") + name + " must be a C-contiguous array of " +
+                           dtype_code<T>())
+                              .c_str());
+  }
   std::size_t expected = n * static_cast<std::size_t>(capacity) * static_cast<std::size_t>(width);
   if (arr.size() != expected) {
     throw nb::value_error((std::string("log array ") + name + " has the wrong size").c_str());
@@ -297,54 +289,59 @@ class Batch {
         settings_(settings_from(settings)),
         data_(robot_->model) {}
 
+  // A hopper on its world ({"ground", "xs", "zs", "pushes"}) under its controller, which
+  // is given the hopper's ground and chain cache.
   std::size_t add(const nb::dict& world, Controller c) {
     WorldSpec w = world_from(world);
     hoppers_.emplace_back(robot_.get(), w.ground, std::move(w.terrain), std::move(w.pushes),
                           std::move(c), settings_);
-    Hopper& h = hoppers_.back();
-    // The hopping controller's foot switch reads the hopper's own ground.
-    if (auto* hc = std::get_if<HoppingController>(&h.controller)) hc->set_terrain(h.terrain.get());
     return hoppers_.size() - 1;
   }
 
-  std::size_t add_hopping(const nb::dict& world, const nb::dict& params, const nb::dict& plan) {
-    return add(world, HoppingController(robot_.get(), controller_from(params), plan_from(plan)));
+  // A hopper under the compiled controller of that kind (control/registry.hpp), made from
+  // its parameters by name.
+  std::size_t add_native(const nb::dict& world, const std::string& kind, const nb::dict& params) {
+    Fields f(params, kind);
+#define HOPPERPIN_ADD_NATIVE(Type, name)              \
+  if (kind == #name) {                                \
+    Controller c = Type::from_params(robot_.get(), f); \
+    f.done();                                         \
+    return add(world, std::move(c));                  \
   }
-  std::size_t add_joint_hold(const nb::dict& ground, nb::object angles, double kp, double kd) {
-    JointHold c;
-    c.kp = kp;
-    c.kd = kd;
-    if (!angles.is_none()) {
-      const auto a = nb::cast<std::vector<double>>(angles);
-      for (int i = 0; i < 3; ++i) c.angles[i] = a.at(i);
-      c.fixed = true;
-    }
-    return add(ground, c);
+    HOPPERPIN_COMPILED_CONTROLLERS(HOPPERPIN_ADD_NATIVE)
+#undef HOPPERPIN_ADD_NATIVE
+    code_of(kind, compiled_kind::kNames, compiled_kind::kCount, "the compiled controller");
+    throw nb::value_error(("the compiled controller " + kind + " is not registered").c_str());
   }
-  std::size_t add_held_torque(const nb::dict& ground, const std::vector<double>& torque) {
-    HeldTorque c;
-    for (int i = 0; i < 3; ++i) c.torque[i] = torque.at(i);
-    return add(ground, c);
-  }
+
   // reset(t, q, v) and compute(t, q, v) -> (tau, phase, spring_force, spring_stiffness,
-  // torque_velocity_jacobian or None), Python callables.
+  // torque_velocity_jacobian or None), Python callables; event_value(q, v) and memory()
+  // -> its values, or None.
   std::size_t add_callback(const nb::dict& ground, nb::object reset, nb::object compute,
-                           nb::object event_value) {
+                           nb::object event_value, nb::object memory) {
     CallbackController c;
     if (!event_value.is_none()) {
       auto keep_event = std::make_shared<nb::object>(event_value);
-      c.event_value = [keep_event](const double* q, const double* v) {
+      c.on_event_value = [keep_event](const double* q, const double* v) {
         nb::gil_scoped_acquire gil;
         return nb::cast<double>((*keep_event)(vec6(q), vec6(v)));
       };
     }
+    if (!memory.is_none()) {
+      auto keep_memory = std::make_shared<nb::object>(memory);
+      c.on_memory = [keep_memory]() {
+        nb::gil_scoped_acquire gil;
+        return nb::cast<std::vector<double>>((*keep_memory)());
+      };
+    }
     auto keep_reset = std::make_shared<nb::object>(reset);
     auto keep_compute = std::make_shared<nb::object>(compute);
-    c.reset = [keep_reset](double t, const double* q, const double* v) {
+    c.on_reset = [keep_reset](double t, const double* q, const double* v) {
       nb::gil_scoped_acquire gil;
       (*keep_reset)(t, vec6(q), vec6(v));
     };
-    c.compute = [keep_compute](double t, const double* q, const double* v, ControlOutput& out) {
+    c.on_compute = [keep_compute](double t, const double* q, const double* v,
+                                  ControlOutput& out) {
       nb::gil_scoped_acquire gil;
       nb::tuple r;
       try {
@@ -421,34 +418,19 @@ class Batch {
     }
   }
 
+  // Every hopper's rows of every loop channel of the seam, by name.
   std::vector<LogView> views(const nb::dict& arrays, long capacity) {
     const std::size_t n = hoppers_.size();
+    const std::size_t rows = static_cast<std::size_t>(capacity);
     std::vector<LogView> logs(n);
-    double* t = column<double>(arrays, "t", n, capacity, 1);
-    double* q = column<double>(arrays, "q", n, capacity, 6);
-    double* v = column<double>(arrays, "v", n, capacity, 6);
-    double* a = column<double>(arrays, "a", n, capacity, 6);
-    double* tau = column<double>(arrays, "tau", n, capacity, 3);
-    double* cf = column<double>(arrays, "contact_force", n, capacity, 4);
-    double* ci = column<double>(arrays, "contact_impulse", n, capacity, 4);
-    double* gr = column<double>(arrays, "ground", n, capacity, 4);
-    int8_t* cm = column<int8_t>(arrays, "contact_mode", n, capacity, 2);
-    int8_t* ph = column<int8_t>(arrays, "phase", n, capacity, 1);
-    double* sf = column<double>(arrays, "spring_force", n, capacity, 2);
-    double* ss = column<double>(arrays, "spring_stiffness", n, capacity, 1);
-    double* aw = column<double>(arrays, "actuator_work", n, capacity, 1);
-    double* cw = column<double>(arrays, "contact_work", n, capacity, 1);
-    double* cn = column<double>(arrays, "contact_normal", n, capacity, 4);
-    double* pf = column<double>(arrays, "push_force", n, capacity, 2);
-    double* pw = column<double>(arrays, "push_work", n, capacity, 1);
-    double* pi = column<double>(arrays, "push_impulse", n, capacity, 2);
-    for (std::size_t i = 0; i < n; ++i) {
-      const std::size_t o = i * static_cast<std::size_t>(capacity);
-      logs[i] = LogView{capacity,   t + o,      q + 6 * o,  v + 6 * o,  a + 6 * o,  tau + 3 * o,
-                        cf + 4 * o, ci + 4 * o, gr + 4 * o, cm + 2 * o, ph + o,     sf + 2 * o,
-                        ss + o,     aw + o,     cw + o,     cn + 4 * o, pf + 2 * o, pw + o,
-                        pi + 2 * o};
-    }
+#define HOPPERPIN_VIEW_CHANNEL(name, type, width)                              \
+  {                                                                            \
+    type* base = column<type>(arrays, #name, n, capacity, width);              \
+    for (std::size_t i = 0; i < n; ++i) logs[i].name = base + (width) * rows * i; \
+  }
+    HOPPERPIN_LOOP_CHANNELS(HOPPERPIN_VIEW_CHANNEL)
+#undef HOPPERPIN_VIEW_CHANNEL
+    for (LogView& log : logs) log.capacity = capacity;
     return logs;
   }
 
@@ -522,7 +504,8 @@ class Batch {
   void set_controller_params(std::size_t i, const nb::dict& params, const nb::dict& plan) {
     auto* c = std::get_if<HoppingController>(&at(i).controller);
     if (c == nullptr) throw nb::type_error("that hopper's controller is not the hopping controller");
-    c->set_params(controller_from(params), plan_from(plan));
+    Fields p(params, "ControllerParams"), f(plan, "FlightPlan");
+    c->set_params(read_controller_params(p), read_flight_plan(f));
   }
 
   bool step(std::size_t i) { return at(i).step(data_); }
@@ -625,6 +608,50 @@ class Batch {
   std::vector<Hopper> hoppers_;
 };
 
+// What the engine was built with, in the layout of hopperpin.seam.tables(): the loop
+// channels as LogView and Hopper::record know them, the code tables, the hop fields, the
+// settings and the constants (load_engine compares them with the seam).
+nb::dict seam_built() {
+  nb::dict d;
+  nb::list channels, hop_fields, settings;
+#define HOPPERPIN_EXPORT_CHANNEL(name, type, width) \
+  channels.append(nb::make_tuple(#name, width, dtype_code<type>()));
+  HOPPERPIN_LOOP_CHANNELS(HOPPERPIN_EXPORT_CHANNEL)
+#undef HOPPERPIN_EXPORT_CHANNEL
+  d["channels"] = channels;
+  nb::dict codes;
+#define HOPPERPIN_EXPORT_CODES(table, names, count)     \
+  {                                                     \
+    nb::list list;                                      \
+    for (int k = 0; k < count; ++k) list.append(names[k]); \
+    codes[#table] = list;                               \
+  }
+  HOPPERPIN_CODE_TABLES(HOPPERPIN_EXPORT_CODES)
+#undef HOPPERPIN_EXPORT_CODES
+  d["codes"] = codes;
+  d["running"] = static_cast<int>(kRunning);
+#define HOPPERPIN_EXPORT_HOP_FIELD(name) hop_fields.append(#name);
+  HOPPERPIN_HOP_FIELDS(HOPPERPIN_EXPORT_HOP_FIELD)
+#undef HOPPERPIN_EXPORT_HOP_FIELD
+  d["hop_fields"] = hop_fields;
+#define HOPPERPIN_EXPORT_SETTING(name, type) settings.append(#name);
+  HOPPERPIN_SETTINGS(HOPPERPIN_EXPORT_SETTING)
+#undef HOPPERPIN_EXPORT_SETTING
+  d["settings"] = settings;
+  nb::dict constants;
+#define HOPPERPIN_EXPORT_CONSTANT(name, value) constants[#name] = value;
+  HOPPERPIN_CONSTANTS(HOPPERPIN_EXPORT_CONSTANT)
+#undef HOPPERPIN_EXPORT_CONSTANT
+  d["constants"] = constants;
+  nb::dict memory;
+#define HOPPERPIN_EXPORT_MEMORY(Type, kind) \
+  memory[#kind] = memory_names<Type::Memory>();
+  HOPPERPIN_COMPILED_CONTROLLERS(HOPPERPIN_EXPORT_MEMORY)
+#undef HOPPERPIN_EXPORT_MEMORY
+  d["memory"] = memory;
+  return d;
+}
+
 }  // namespace
 
 // Seconds taken by n calls of Pinocchio's aba on the engine's model, as the engine calls
@@ -658,6 +685,7 @@ double time_aba(const nb::dict& robot, const Doubles& q, const Doubles& v, const
 NB_MODULE(_engine, m) {
   m.doc() = "hopperpin's compiled engine (use it through hopperpin.engine.compiled).";
   m.attr("PINOCCHIO_VERSION") = PINOCCHIO_VERSION;
+  m.attr("SEAM") = seam_built();
   m.def("time_aba", &time_aba, nb::arg("robot"), nb::arg("q"), nb::arg("v"), nb::arg("tau"),
         nb::arg("n"));
   nb::class_<RunHandle>(m, "RunHandle")
@@ -666,12 +694,9 @@ NB_MODULE(_engine, m) {
       .def_prop_ro("steps_done", &RunHandle::steps_done);
   nb::class_<Batch>(m, "Batch")
       .def(nb::init<const nb::dict&, const nb::dict&>())
-      .def("add_hopping", &Batch::add_hopping)
-      .def("add_joint_hold", &Batch::add_joint_hold, nb::arg("ground"), nb::arg("angles").none(),
-           nb::arg("kp"), nb::arg("kd"))
-      .def("add_held_torque", &Batch::add_held_torque)
-      .def("add_callback", &Batch::add_callback, nb::arg("ground"), nb::arg("reset"),
-           nb::arg("compute"), nb::arg("event_value").none())
+      .def("add_native", &Batch::add_native, nb::arg("world"), nb::arg("kind"), nb::arg("params"))
+      .def("add_callback", &Batch::add_callback, nb::arg("world"), nb::arg("reset"),
+           nb::arg("compute"), nb::arg("event_value").none(), nb::arg("memory").none())
       .def("__len__", &Batch::size)
       .def("reset", &Batch::reset)
       .def("start", &Batch::start, nb::arg("log").none(), nb::arg("capacity"), nb::arg("threads"),

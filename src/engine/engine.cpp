@@ -1,3 +1,10 @@
+// The run loop of engine.hpp: a hopper's step, its checks, its samples, its restarts,
+// and a batch run on threads.
+//
+// Python counterpart: hopperpin/engine/reference.py, statement by statement. The
+// controller is reached through std::visit on the members every compiled controller has
+// (control/registry.hpp), with no catch-all; each loop channel of the seam has its writer
+// below (write), which Hopper::record calls for every declared channel.
 #include "engine/engine.hpp"
 
 #include <algorithm>
@@ -8,18 +15,76 @@ namespace hopperpin {
 
 namespace {
 
-template <class... Ts>
-struct Overloaded : Ts... {
-  using Ts::operator()...;
-};
-template <class... Ts>
-Overloaded(Ts...) -> Overloaded<Ts...>;
-
 bool all_finite(const double* x, int n) {
   for (int i = 0; i < n; ++i) {
     if (!std::isfinite(x[i])) return false;
   }
   return true;
+}
+
+// One sample's row of a channel: N values of type T.
+template <class T, int N>
+struct Row {
+  T* values;
+  template <class U>
+  void copy(const U* from) const {
+    for (int i = 0; i < N; ++i) values[i] = static_cast<T>(from[i]);
+  }
+  T& operator[](int i) const { return values[i]; }
+};
+
+// The loop channels of the seam, one tag type each.
+namespace channel {
+#define HOPPERPIN_CHANNEL_TAG(name, type, width) struct name {};
+HOPPERPIN_LOOP_CHANNELS(HOPPERPIN_CHANNEL_TAG)
+#undef HOPPERPIN_CHANNEL_TAG
+}  // namespace channel
+
+// One writer per loop channel: what its sample holds (reference.py's row of the same
+// name). Hopper::record calls the writer of every declared channel with a row of the
+// declared type and width, so a channel without its writer, or a writer of another type
+// or width, does not compile.
+void write(channel::t, const Hopper& h, Row<double, 1> row) { row[0] = h.t; }
+void write(channel::q, const Hopper& h, Row<double, 6> row) { row.copy(h.state.q); }
+void write(channel::v, const Hopper& h, Row<double, 6> row) { row.copy(h.state.v); }
+void write(channel::a, const Hopper& h, Row<double, 6> row) { row.copy(h.state.a); }
+void write(channel::tau, const Hopper& h, Row<double, 3> row) { row.copy(h.state.tau); }
+void write(channel::contact_force, const Hopper& h, Row<double, 4> row) {
+  row.copy(h.state.forces);
+}
+void write(channel::contact_impulse, const Hopper& h, Row<double, 4> row) {
+  row.copy(h.state.impulse);
+}
+void write(channel::ground, const Hopper& h, Row<double, 4> row) { row.copy(h.state.ground); }
+void write(channel::contact_normal, const Hopper& h, Row<double, 4> row) {
+  row.copy(h.state.normals);
+}
+void write(channel::contact_mode, const Hopper& h, Row<int8_t, 2> row) {
+  row.copy(h.state.modes);
+}
+void write(channel::phase, const Hopper& h, Row<int8_t, 1> row) {
+  row[0] = static_cast<int8_t>(h.control.phase);
+}
+void write(channel::spring_force, const Hopper& h, Row<double, 2> row) {
+  row.copy(h.control.spring_force);
+}
+void write(channel::spring_stiffness, const Hopper& h, Row<double, 1> row) {
+  row[0] = h.control.spring_stiffness;
+}
+void write(channel::push_force, const Hopper& h, Row<double, 2> row) {
+  row.copy(h.state.push_force);
+}
+void write(channel::push_impulse, const Hopper& h, Row<double, 2> row) {
+  row.copy(h.state.push_impulse);
+}
+void write(channel::actuator_work, const Hopper& h, Row<double, 1> row) {
+  row[0] = h.state.work_actuator;
+}
+void write(channel::contact_work, const Hopper& h, Row<double, 1> row) {
+  row[0] = h.state.work_contact;
+}
+void write(channel::push_work, const Hopper& h, Row<double, 1> row) {
+  row[0] = h.state.work_push;
 }
 
 }  // namespace
@@ -34,7 +99,7 @@ Hopper::Hopper(const Robot* r, const GroundParams& ground, std::shared_ptr<const
       controller(std::move(c)),
       settings(s),
       chain(std::make_unique<ChainCache>()) {
-  if (auto* hc = std::get_if<HoppingController>(&controller)) hc->set_chain_cache(chain.get());
+  std::visit([&](auto& c) { c.attach(terrain.get(), chain.get()); }, controller);
 }
 
 void Hopper::reset(const double q0[6], const double v0[6], double start, pinocchio::Data& data) {
@@ -43,13 +108,7 @@ void Hopper::reset(const double q0[6], const double v0[6], double start, pinocch
   std::copy(v0, v0 + 6, state.v);
   start_afresh(start);
   control = ControlOutput{};
-  std::visit(Overloaded{
-                 [&](HoppingController& c) { c.reset(t, state.q, state.v); },
-                 [&](JointHold& c) { c.reset(state.q); },
-                 [&](HeldTorque&) {},
-                 [&](CallbackController& c) { c.reset(t, state.q, state.v); },
-             },
-             controller);
+  std::visit([&](auto& c) { c.reset(t, state.q, state.v); }, controller);
   call_controller(data, t, state);
   std::copy(control.tau, control.tau + 3, state.tau);
   observe(nullptr, nullptr);
@@ -71,35 +130,21 @@ void Hopper::start_afresh(double start) {
 }
 
 std::vector<double> Hopper::memory() const {
-  return std::visit(Overloaded{
-                        [](const HoppingController& c) { return memory_vector(c.memory); },
-                        [](const JointHold& c) {
-                          return std::vector<double>(c.angles, c.angles + 3);
-                        },
-                        [](const auto&) { return std::vector<double>(); },
-                    },
-                    controller);
+  return std::visit([](const auto& c) { return c.memory(); }, controller);
 }
 
 void Hopper::restore_memory(const std::vector<double>& m) {
-  std::visit(Overloaded{
-                 [&](HoppingController& c) { set_memory_vector(c.memory, m); },
-                 [&](JointHold& c) {
-                   if (m.size() == 3) std::copy(m.begin(), m.end(), c.angles);
-                 },
-                 [](auto&) {},
-             },
-             controller);
+  std::visit([&](auto& c) { c.set_memory(m); }, controller);
 }
 
 void Hopper::set_state(const SavedState& saved, pinocchio::Data& data) {
+  restore_memory(saved.memory);  // first: a memory it refuses leaves the hopper as it was
   state = StepState{};
   std::copy(saved.q, saved.q + 6, state.q);
   std::copy(saved.v, saved.v + 6, state.v);
   std::copy(saved.a, saved.a + 6, state.a);
   std::copy(saved.ground, saved.ground + 4, state.ground);
   start_afresh(saved.t);
-  restore_memory(saved.memory);
   call_controller(data, t, state);
   std::copy(control.tau, control.tau + 3, state.tau);
   observe(nullptr, nullptr);
@@ -130,32 +175,19 @@ bool Hopper::observe(const double* prev_t, const StepState* prev) {
 }
 
 void Hopper::call_controller(pinocchio::Data& data, double at, const StepState& st) {
-  std::visit(Overloaded{
-                 [&](HoppingController& c) {
-                   c.compute(at, st.q, st.v, data, control);
-                   control.has_event = true;
-                   control.event_value = c.event_value(st.q, st.v);
-                 },
-                 [&](JointHold& c) { c.compute(st.q, st.v, control); },
-                 [&](HeldTorque& c) { c.compute(control); },
-                 [&](CallbackController& c) {
-                   c.compute(at, st.q, st.v, control);
-                   control.has_event = static_cast<bool>(c.event_value);
-                   if (control.has_event) control.event_value = c.event_value(st.q, st.v);
-                 },
-             },
-             controller);
+  std::visit(
+      [&](auto& c) {
+        c.compute(at, st.q, st.v, data, control);
+        control.has_event = c.has_event();
+        if (control.has_event) control.event_value = c.event_value(st.q, st.v);
+      },
+      controller);
   event_start_ = control.event_value;
   pushes.observe_phase(at, control.phase);
 }
 
 double Hopper::event_value(const StepState& st) {
-  return std::visit(Overloaded{
-                        [&](HoppingController& c) { return c.event_value(st.q, st.v); },
-                        [&](CallbackController& c) { return c.event_value(st.q, st.v); },
-                        [&](auto&) { return 1.0; },
-                    },
-                    controller);
+  return std::visit([&](auto& c) { return c.event_value(st.q, st.v); }, controller);
 }
 
 StepState Hopper::advanced(const StepState& from, double t_from, double h,
@@ -301,29 +333,10 @@ void Hopper::record(const LogView* view) {
   const LogView& log = *view;
   if (last_recorded_step_ == step_index || recorded >= log.capacity) return;
   const long k = recorded;
-  const StepState& st = state;
-  log.t[k] = t;
-  std::copy(st.q, st.q + 6, log.q + 6 * k);
-  std::copy(st.v, st.v + 6, log.v + 6 * k);
-  std::copy(st.a, st.a + 6, log.a + 6 * k);
-  std::copy(st.tau, st.tau + 3, log.tau + 3 * k);
-  std::copy(st.forces, st.forces + 4, log.contact_force + 4 * k);
-  std::copy(st.impulse, st.impulse + 4, log.contact_impulse + 4 * k);
-  std::copy(st.ground, st.ground + 4, log.ground + 4 * k);
-  log.contact_mode[2 * k] = static_cast<int8_t>(st.modes[0]);
-  log.contact_mode[2 * k + 1] = static_cast<int8_t>(st.modes[1]);
-  log.phase[k] = static_cast<int8_t>(control.phase);
-  log.spring_force[2 * k] = control.spring_force[0];
-  log.spring_force[2 * k + 1] = control.spring_force[1];
-  log.spring_stiffness[k] = control.spring_stiffness;
-  log.actuator_work[k] = st.work_actuator;
-  log.contact_work[k] = st.work_contact;
-  std::copy(st.normals, st.normals + 4, log.contact_normal + 4 * k);
-  log.push_force[2 * k] = st.push_force[0];
-  log.push_force[2 * k + 1] = st.push_force[1];
-  log.push_work[k] = st.work_push;
-  log.push_impulse[2 * k] = st.push_impulse[0];
-  log.push_impulse[2 * k + 1] = st.push_impulse[1];
+#define HOPPERPIN_WRITE_CHANNEL(name, type, width) \
+  write(channel::name{}, *this, Row<type, width>{log.name + (width) * k});
+  HOPPERPIN_LOOP_CHANNELS(HOPPERPIN_WRITE_CHANNEL)
+#undef HOPPERPIN_WRITE_CHANNEL
   recorded = k + 1;
   last_recorded_step_ = step_index;
 }

@@ -13,6 +13,7 @@
 #include <functional>
 #include <initializer_list>
 #include <memory>
+#include <stdexcept>
 #include <variant>
 #include <vector>
 
@@ -20,10 +21,9 @@
 
 #include "generated/seam.hpp"  // Status, Cause, EventKind, Settings' fields, the constants
 #include "world/contact.hpp"
-#include "control/hopping.hpp"
+#include "control/registry.hpp"
 #include "engine/hops.hpp"
 #include "engine/integrators.hpp"
-#include "control/passive.hpp"
 #include "world/pushes.hpp"
 #include "world/terrain.hpp"
 #include "robot/robot.hpp"
@@ -35,15 +35,37 @@ namespace hopperpin {
 struct ControllerInterrupt {};
 
 // A controller written in Python, called back at the control period (the
-// bindings wrap the call so that it takes the GIL).
+// bindings wrap the calls so that they take the GIL). It has the members of a compiled
+// controller (control/registry.hpp); its memory is restored in Python.
 struct CallbackController {
-  std::function<void(double, const double*, const double*)> reset;
-  std::function<void(double, const double*, const double*, ControlOutput&)> compute;
+  std::function<void(double, const double*, const double*)> on_reset;
+  std::function<void(double, const double*, const double*, ControlOutput&)> on_compute;
   // The controller's event_value(q, v), if it has one (empty otherwise).
-  std::function<double(const double*, const double*)> event_value;
+  std::function<double(const double*, const double*)> on_event_value;
+  // The values of its memory() (empty if it has none).
+  std::function<std::vector<double>()> on_memory;
+
+  void attach(const Terrain*, ChainCache*) {}
+  void reset(double t, const double* q, const double* v) { on_reset(t, q, v); }
+  void compute(double t, const double* q, const double* v, pinocchio::Data&,
+               ControlOutput& out) {
+    on_compute(t, q, v, out);
+  }
+  bool has_event() const { return static_cast<bool>(on_event_value); }
+  double event_value(const double* q, const double* v) { return on_event_value(q, v); }
+  std::vector<double> memory() const { return on_memory ? on_memory() : std::vector<double>(); }
+  void set_memory(const std::vector<double>& values) {
+    if (!values.empty()) {
+      throw std::invalid_argument("a Python controller's memory is restored by its set_memory");
+    }
+  }
 };
 
-using Controller = std::variant<HoppingController, JointHold, HeldTorque, CallbackController>;
+// Every compiled controller of the registry, and the Python one.
+#define HOPPERPIN_CONTROLLER_TYPE(Type, kind) Type,
+using Controller =
+    std::variant<HOPPERPIN_COMPILED_CONTROLLERS(HOPPERPIN_CONTROLLER_TYPE) CallbackController>;
+#undef HOPPERPIN_CONTROLLER_TYPE
 
 // The engine settings of a run, the fields of hopperpin/seam.py SETTINGS: every one is read
 // by name from the Python dict (no defaults of its own). The checks' constants
@@ -75,27 +97,14 @@ struct SavedState {
   std::vector<double> memory;  // the controller's, in its own field order
 };
 
-// Where one hopper's samples go: rows of preallocated arrays (numpy's).
+// Where one hopper's samples go: for every loop channel of the seam
+// (HOPPERPIN_LOOP_CHANNELS), its rows in a preallocated array (numpy's), `width` values
+// a sample.
 struct LogView {
   long capacity = 0;
-  double* t = nullptr;
-  double* q = nullptr;               // (capacity, 6)
-  double* v = nullptr;               // (capacity, 6)
-  double* a = nullptr;               // (capacity, 6)
-  double* tau = nullptr;             // (capacity, 3)
-  double* contact_force = nullptr;   // (capacity, 4)
-  double* contact_impulse = nullptr; // (capacity, 4)
-  double* ground = nullptr;          // (capacity, 4)
-  int8_t* contact_mode = nullptr;    // (capacity, 2)
-  int8_t* phase = nullptr;           // (capacity)
-  double* spring_force = nullptr;    // (capacity, 2)
-  double* spring_stiffness = nullptr;
-  double* actuator_work = nullptr;
-  double* contact_work = nullptr;
-  double* contact_normal = nullptr;  // (capacity, 4)
-  double* push_force = nullptr;      // (capacity, 2)
-  double* push_work = nullptr;
-  double* push_impulse = nullptr;    // (capacity, 2)
+#define HOPPERPIN_LOG_MEMBER(name, type, width) type* name = nullptr;
+  HOPPERPIN_LOOP_CHANNELS(HOPPERPIN_LOG_MEMBER)
+#undef HOPPERPIN_LOG_MEMBER
 };
 
 class Hopper {
