@@ -7,6 +7,7 @@ controller (the same law, called back from the compiled loop instead of compiled
 
 from __future__ import annotations
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -246,3 +247,27 @@ def test_the_engine_refuses_a_memory_vector_of_another_size(hopper: HopperModel)
     with pytest.raises(ValueError, match=r"^HoppingController memory phase = 7: not a phase code"):
         raw.set_state(0, {**state, "memory": memory})
     assert batch.snapshot(0) == before  # a memory refused leaves the hopper as it was
+
+
+class Sevenfold(ZeroTorque):
+    """A Python controller (a subclass) that reports a phase beyond the table."""
+
+    phase = 7
+
+
+def test_a_phase_beyond_the_table_is_refused_in_both_engines(hopper: HopperModel) -> None:
+    message = (
+        r"^Sevenfold phase = 7: not a phase code \(0 flight, 1 compression, 2 decompression\)$"
+    )
+    q0 = np.array(CFG.initial.q)
+    batch = CompiledBatch(hopper, CFG.sim)
+    batch.add(Sevenfold(), CFG.ground)
+    with pytest.raises(ParameterError, match=message):
+        batch.reset(0, q0, np.zeros(6))
+    ref = ReferenceHopper(hopper, Sevenfold(), CFG.ground, CFG.sim)
+    with pytest.raises(ParameterError, match=message):
+        ref.reset(q0, np.zeros(6))
+    memory = controller_memory(HoppingController(hopper))
+    for phase in (1.5, 3.0, -1.0, math.nan):
+        with pytest.raises(ParameterError, match=r"^HoppingController memory phase = "):
+            HoppingController(hopper).set_memory({**memory, "phase": phase})

@@ -23,7 +23,7 @@ from hopperpin.engine.compiled import (
     robot_description,
 )
 from hopperpin.engine.recording import allocate_log
-from hopperpin.exceptions import EngineUnavailable
+from hopperpin.exceptions import EngineUnavailable, ParameterError
 from hopperpin.params import GroundParams, SimParams
 from hopperpin.robot.model import HopperModel
 from hopperpin.world.contact import ContactMode
@@ -195,3 +195,16 @@ def test_a_stale_build_is_refused_naming_the_first_difference(
     monkeypatch.setitem(seam.CONSTANTS, "LOAD_FRACTION", 0.2)
     with pytest.raises(EngineUnavailable, match=r"constants.LOAD_FRACTION is 0.1, the seam"):
         load_engine()
+
+
+def test_a_step_of_an_unknown_scheme_is_refused(hopper: HopperModel) -> None:
+    from hopperpin.engine import integrators
+    from hopperpin.engine.reference import ReferenceHopper
+
+    ref = ReferenceHopper(hopper, ZeroTorque(), GroundParams(), SimParams())
+    ref.reset(np.array(get_scenario("drop").initial.q), np.zeros(6))
+    points = [tuple(map(float, p)) for p in hopper.contact_points_in_foot()]
+    with pytest.raises(ParameterError, match=r"^integrator 'rk4': not one of semi_implicit_"):
+        integrators.step(
+            "rk4", hopper.model, ref.data, ref.world, ref.state, points, np.zeros(3), None, 0.0, 0.1
+        )

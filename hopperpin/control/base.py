@@ -35,6 +35,7 @@ controller is called from it, in Python, at the control period (its cost is in
 
 from __future__ import annotations
 
+import math
 from collections.abc import Iterable, Mapping
 from enum import IntEnum
 from typing import Any, Protocol, runtime_checkable
@@ -42,7 +43,7 @@ from typing import Any, Protocol, runtime_checkable
 import numpy as np
 
 from hopperpin import seam
-from hopperpin.exceptions import ParameterError
+from hopperpin.exceptions import ParameterError, format_value
 
 
 class Phase(IntEnum):
@@ -91,12 +92,40 @@ def checked_torques(controller: Controller, t: float, q: np.ndarray, v: np.ndarr
 
 def telemetry(controller: Controller) -> tuple[int, np.ndarray, float, np.ndarray | None]:
     """What a controller reports after a call: (phase, spring_force, spring_stiffness,
-    torque_velocity_jacobian or None), with the defaults of the module docstring."""
-    phase = int(getattr(controller, "phase", Phase.FLIGHT))
+    torque_velocity_jacobian or None), with the defaults of the module docstring.
+
+    Raises:
+        ParameterError: Its phase is not a :class:`Phase` code (naming its class).
+    """
+    phase = phase_code(getattr(controller, "phase", Phase.FLIGHT), type(controller).__name__)
     spring_force = np.array(getattr(controller, "spring_force", _NO_SPRING), dtype=float)
     spring_stiffness = float(getattr(controller, "spring_stiffness", 0.0))
     G = getattr(controller, "torque_velocity_jacobian", None)
     return phase, spring_force, spring_stiffness, None if G is None else np.asarray(G, float)
+
+
+def phase_code(value: object, who: str) -> int:
+    """``value`` as a :class:`Phase` code (an integral number of the table).
+
+    Raises:
+        ParameterError: Anything else, naming ``who`` and the value.
+    """
+    try:
+        code = math.nan if isinstance(value, bool) else float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        code = math.nan
+    if code in _PHASE_CODES:
+        return int(code)
+    raise ParameterError(
+        f"{who} phase = {format_value(value)}: not a phase code ("
+        + ", ".join(f"{p.value} {p.name.lower()}" for p in Phase)
+        + ")",
+        field="phase",
+        value=value,
+    )
+
+
+_PHASE_CODES = frozenset(float(p.value) for p in Phase)
 
 
 def compiled_spec(controller: Controller) -> tuple[str, dict[str, Any]] | None:

@@ -31,7 +31,7 @@ from typing import Any
 import numpy as np
 
 from hopperpin import seam
-from hopperpin.control.base import Phase, checked_memory
+from hopperpin.control.base import Phase, checked_memory, phase_code
 from hopperpin.control.sensing import LegSensor, leg_inverse_kinematics
 from hopperpin.params import ControllerParams, FlightPlan, GroundProfile
 from hopperpin.robot.dynamics import flight_joint_torques
@@ -177,7 +177,7 @@ class HoppingController:
             ParameterError: A field missing or unknown, naming them.
         """
         m = checked_memory(self, memory, MEMORY_FIELDS)
-        self.phase = Phase(int(m["phase"]))
+        self.phase = Phase(phase_code(m["phase"], "HoppingController memory"))
         self.hops = int(m["hops"])
         self._armed = bool(m["armed"])
         self.stance_duration = m["stance_duration"]

@@ -49,6 +49,8 @@ from dataclasses import dataclass, field
 import numpy as np
 import pinocchio as pin
 
+from hopperpin.exceptions import ParameterError
+from hopperpin.params import INTEGRATORS
 from hopperpin.robot.chain import Chain, rotate
 from hopperpin.world.contact import ContactMode, GroundContact
 from hopperpin.world.pushes import PushSchedule, generalized_push
@@ -516,7 +518,17 @@ def step(
     h: float,
 ) -> None:
     """One step of length h from time t of the named scheme (one of
-    ``hopperpin.params.INTEGRATORS``), in place on ``state``, with the torques tau held."""
+    ``hopperpin.params.INTEGRATORS``), in place on ``state``, with the torques tau held.
+
+    Raises:
+        ParameterError: Another name.
+    """
+    if integrator not in INTEGRATORS:
+        raise ParameterError(
+            f"integrator {integrator!r}: not one of {', '.join(INTEGRATORS)}",
+            field="sim.integrator",
+            value=integrator,
+        )
     if integrator == "midpoint":
         midpoint_update(model, data, world, state, points, tau, t, h)
         return
