@@ -39,7 +39,7 @@ class Channel(NamedTuple):
     name: str
     shape: tuple[int, ...]
     dtype: str
-    """numpy's type code: ``f8`` (double) or ``i1`` (8-bit integer, for codes)."""
+    """The numpy type code, ``f8`` (double) or ``i1`` (8-bit integer, for codes)."""
     unit: str
     description: str
 
@@ -159,9 +159,10 @@ LOOP_CHANNELS: tuple[Channel, ...] = (
 
 #: How a run ended. A hopper still running has the code :data:`RUNNING`.
 STATUSES: tuple[str, ...] = ("completed", "fell", "diverged", "interrupted")
+#: The status code of a hopper still running.
 RUNNING = -1
 
-#: Why a run stopped (the messages: :func:`hopperpin.engine.recording.stop_message`);
+#: Why a run stopped (the messages are :func:`hopperpin.engine.recording.stop_message`'s);
 #: ``ledger`` is found after the run, in Python (:func:`hopperpin.engine.recording.audit_fall`).
 CAUSES: tuple[str, ...] = (
     "none",
@@ -188,7 +189,7 @@ PUSH_PHASES: tuple[str, ...] = PHASES
 #: What a foot point is doing (:class:`hopperpin.world.contact.ContactMode`).
 CONTACT_MODES: tuple[str, ...] = ("free", "stick", "slip")
 
-#: Contact events: a foot point's mode leaves or reaches ``free``
+#: The contact events, a foot point's mode leaving or reaching ``free``
 #: (:class:`hopperpin.engine.recording.EventKind`).
 EVENT_KINDS: tuple[str, ...] = ("touchdown", "lift_off")
 

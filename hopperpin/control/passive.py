@@ -15,9 +15,9 @@ import numpy as np
 from hopperpin import seam
 from hopperpin.control.base import checked_memory
 
-#: A joint hold's memory: the held angles (theta1, theta2, theta3) [rad].
+#: The fields of a joint hold's memory, the held angles (theta1, theta2, theta3) [rad].
 JOINT_HOLD_MEMORY: tuple[str, ...] = seam.memory_fields("joint_hold")
-#: A held torque keeps no memory (its torque is set from outside).
+#: The fields of a held torque's memory, none (its torque is set from outside).
 HELD_TORQUE_MEMORY: tuple[str, ...] = seam.memory_fields("held_torque")
 
 

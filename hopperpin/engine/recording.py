@@ -44,11 +44,15 @@ from hopperpin.exceptions import ParameterError
 from hopperpin.params import GroundParams, Push, SimParams
 from hopperpin.robot.model import HopperModel
 
-#: The shared constants of the checks (declared, with their reasons, in
-#: :mod:`hopperpin.seam`, which the compiled engine reads too).
+# The checks' constants are the seam's (hopperpin.seam, where their reasons are), which the
+# compiled engine reads too.
+#: A speed [m/s, rad/s] only a numerical instability reaches.
 BLOWUP_SPEED = seam.BLOWUP_SPEED
+#: Contact work beyond the ground's stored energy by more than this [J] is a divergence.
 ENERGY_SLACK = seam.ENERGY_SLACK
+#: A controller's event is located to this fraction of the step...
 EVENT_TOLERANCE = seam.EVENT_TOLERANCE
+#: ...in at most this many trial steps.
 EVENT_ITERATIONS = seam.EVENT_ITERATIONS
 
 #: Energy the robot gained beyond the work done on it, as a fraction of its initial energy

@@ -1,3 +1,6 @@
+// The hopping controller's law (hopping.hpp); Python counterpart:
+// hopperpin/control/hopping.py, statement by statement. Its memory's fields are named as
+// the seam names them (HoppingMemory: com0_x, not com0[0]).
 #include "control/hopping.hpp"
 
 #include <algorithm>

@@ -4,7 +4,9 @@
 // Python counterpart: hopperpin/control/hopping.py (HoppingController), the
 // readable reference, where the law and every choice are documented. This is
 // the same law, statement by statement in the same order, so that the two agree
-// bit for bit; tests/test_engine.py checks it.
+// bit for bit; tests/test_engine.py checks it. A compiled controller of the registry
+// (control/registry.hpp): its memory is the seam's "hopping" fields (hopperpin/seam.py),
+// its phases the seam's Phase codes.
 #pragma once
 
 #include <cmath>

@@ -1,7 +1,8 @@
 // The time-stepping schemes: one physics step of the hopper on the soft ground.
 //
 // Python counterpart: hopperpin/engine/integrators.py, the readable reference, where
-// the schemes are documented. Same operations in the same order.
+// the schemes are documented. Same operations in the same order. The schemes' codes
+// (Integrator) are the seam's INTEGRATORS (hopperpin/seam.py, generated/seam.hpp).
 #pragma once
 
 #include <cmath>

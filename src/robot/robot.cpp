@@ -1,3 +1,5 @@
+// The hopper's Pinocchio model rebuilt from the Python model's numbers (robot.hpp); the
+// joint types cross by the names of the seam's JOINT_TYPES (hopperpin/seam.py).
 #include "robot/robot.hpp"
 
 #include <stdexcept>
