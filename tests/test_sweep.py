@@ -620,7 +620,7 @@ def test_multipliers_true_uses_the_gait_module(
     spec = load_sweep_spec(write(tmp_path, text))
     monkeypatch.setitem(sys.modules, "hopperpin.analysis.gait", None)  # as if it were not there
     with pytest.raises(
-        ConfigError, match=r"multipliers = true: the multipliers need hopperpin\.gait"
+        ConfigError, match=r"multipliers = true: the multipliers need hopperpin\.analysis\.gait"
     ):
         run_sweep(spec, workers=0)
     gait = types.ModuleType("hopperpin.analysis.gait")
