@@ -3,7 +3,7 @@
 // The Python front is hopperpin/engine/compiled.py; users never import this module.
 // Everything crosses by name: parameter dicts are read field by field (Fields), codes
 // as the names of hopperpin/seam.py's tables, and the module exports what it was built
-// with (SEAM) for load_engine to compare with the seam.
+// with (SEAM) for load_engine to compare with the seam (crossing.hpp).
 #include <nanobind/nanobind.h>
 #include <nanobind/ndarray.h>
 #include <nanobind/stl/function.h>
@@ -14,12 +14,12 @@
 #include <condition_variable>
 #include <memory>
 #include <mutex>
-#include <set>
 #include <thread>
 
 #include <pinocchio/algorithm/aba.hpp>
 #include <pinocchio/config.hpp>
 
+#include "engine/crossing.hpp"
 #include "engine/engine.hpp"
 
 namespace nb = nanobind;
@@ -28,76 +28,6 @@ using namespace hopperpin;
 namespace {
 
 using Doubles = nb::ndarray<const double, nb::ndim<1>, nb::c_contig, nb::device::cpu>;
-
-// The code of `name` in a table of the seam, or a ValueError naming it and the table.
-int code_of(const std::string& name, const char* const* names, int count,
-            const std::string& what) {
-  for (int k = 0; k < count; ++k) {
-    if (name == names[k]) return k;
-  }
-  std::string known;
-  for (int k = 0; k < count; ++k) known += (k ? ", " : "") + std::string(names[k]);
-  throw nb::value_error((what + ": unknown name '" + name + "' (one of " + known + ")").c_str());
-}
-
-// Reads the fields of a parameter dict, refusing a missing or unexpected key:
-// the Python dataclass and the C++ struct must name the same fields. (The reader the
-// compiled controllers' from_params take.)
-class Fields {
- public:
-  Fields(const nb::dict& d, std::string what) : d_(d), what_(std::move(what)) {}
-  double num(const char* key) { return nb::cast<double>(get(key)); }
-  bool flag(const char* key) { return nb::cast<bool>(get(key)); }
-  long whole(const char* key) {
-    nb::handle h = get(key);
-    if (!nb::isinstance<nb::int_>(h) || nb::isinstance<nb::bool_>(h)) {
-      throw nb::value_error((name(key) + " must be an integer").c_str());
-    }
-    return nb::cast<long>(h);
-  }
-  // Exactly n numbers.
-  std::vector<double> numbers(const char* key, std::size_t n) {
-    auto x = nb::cast<std::vector<double>>(get(key));
-    if (x.size() != n) {
-      throw nb::value_error((name(key) + " must hold " + std::to_string(n) + " numbers, not " +
-                             std::to_string(x.size()))
-                                .c_str());
-    }
-    return x;
-  }
-  bool is_none(const char* key) { return get(key).is_none(); }
-  // A nested dict, read by its own Fields (whose done() the caller calls).
-  Fields table(const char* key) { return Fields(nb::cast<nb::dict>(get(key)), name(key)); }
-  // A name of a seam table (`count` names), as its code.
-  int code(const char* key, const char* const* names, int count) {
-    return code_of(nb::cast<std::string>(get(key)), names, count, name(key));
-  }
-  // The same, or `none` for None.
-  int code_or(const char* key, const char* const* names, int count, int none) {
-    nb::handle h = get(key);
-    if (h.is_none()) return none;
-    return code_of(nb::cast<std::string>(h), names, count, name(key));
-  }
-  void done() {
-    for (auto item : d_) {
-      const std::string key = nb::cast<std::string>(item.first);
-      if (!used_.count(key)) {
-        throw nb::value_error((what_ + ": the engine has no field " + key).c_str());
-      }
-    }
-  }
-
- private:
-  std::string name(const char* key) const { return what_ + "." + key; }
-  nb::handle get(const char* key) {
-    if (!d_.contains(key)) throw nb::value_error((what_ + ": missing field " + key).c_str());
-    used_.insert(key);
-    return d_[key];
-  }
-  nb::dict d_;  // a reference of its own: callers may pass a temporary
-  std::string what_;
-  std::set<std::string> used_;
-};
 
 // The ground law's constants; the profile comes separately, as its polyline.
 GroundParams ground_from(const nb::dict& d) {
@@ -247,18 +177,6 @@ class RunHandle {
   std::atomic<bool> interrupt_{false};
   std::atomic<long> steps_done_{0};
 };
-
-// numpy's type code of a channel's C++ type.
-template <class T>
-const char* dtype_code();
-template <>
-const char* dtype_code<double>() {
-  return "f8";
-}
-template <>
-const char* dtype_code<int8_t>() {
-  return "i1";
-}
 
 template <typename T>
 T* column(const nb::dict& arrays, const char* name, std::size_t n, long capacity, long width) {
@@ -607,50 +525,6 @@ class Batch {
   pinocchio::Data data_;
   std::vector<Hopper> hoppers_;
 };
-
-// What the engine was built with, in the layout of hopperpin.seam.tables(): the loop
-// channels as LogView and Hopper::record know them, the code tables, the hop fields, the
-// settings and the constants (load_engine compares them with the seam).
-nb::dict seam_built() {
-  nb::dict d;
-  nb::list channels, hop_fields, settings;
-#define HOPPERPIN_EXPORT_CHANNEL(name, type, width) \
-  channels.append(nb::make_tuple(#name, width, dtype_code<type>()));
-  HOPPERPIN_LOOP_CHANNELS(HOPPERPIN_EXPORT_CHANNEL)
-#undef HOPPERPIN_EXPORT_CHANNEL
-  d["channels"] = channels;
-  nb::dict codes;
-#define HOPPERPIN_EXPORT_CODES(table, names, count)     \
-  {                                                     \
-    nb::list list;                                      \
-    for (int k = 0; k < count; ++k) list.append(names[k]); \
-    codes[#table] = list;                               \
-  }
-  HOPPERPIN_CODE_TABLES(HOPPERPIN_EXPORT_CODES)
-#undef HOPPERPIN_EXPORT_CODES
-  d["codes"] = codes;
-  d["running"] = static_cast<int>(kRunning);
-#define HOPPERPIN_EXPORT_HOP_FIELD(name) hop_fields.append(#name);
-  HOPPERPIN_HOP_FIELDS(HOPPERPIN_EXPORT_HOP_FIELD)
-#undef HOPPERPIN_EXPORT_HOP_FIELD
-  d["hop_fields"] = hop_fields;
-#define HOPPERPIN_EXPORT_SETTING(name, type) settings.append(#name);
-  HOPPERPIN_SETTINGS(HOPPERPIN_EXPORT_SETTING)
-#undef HOPPERPIN_EXPORT_SETTING
-  d["settings"] = settings;
-  nb::dict constants;
-#define HOPPERPIN_EXPORT_CONSTANT(name, value) constants[#name] = value;
-  HOPPERPIN_CONSTANTS(HOPPERPIN_EXPORT_CONSTANT)
-#undef HOPPERPIN_EXPORT_CONSTANT
-  d["constants"] = constants;
-  nb::dict memory;
-#define HOPPERPIN_EXPORT_MEMORY(Type, kind) \
-  memory[#kind] = memory_names<Type::Memory>();
-  HOPPERPIN_COMPILED_CONTROLLERS(HOPPERPIN_EXPORT_MEMORY)
-#undef HOPPERPIN_EXPORT_MEMORY
-  d["memory"] = memory;
-  return d;
-}
 
 }  // namespace
 
