@@ -25,51 +25,28 @@ its gain), the choices are documented at :class:`~hopperpin.params.FlightPlan` a
 from __future__ import annotations
 
 import math
+from dataclasses import asdict
+from typing import Any
 
 import numpy as np
 
-from hopperpin.control.base import Phase
+from hopperpin import seam
+from hopperpin.control.base import Phase, checked_memory, phase_code
 from hopperpin.control.sensing import LegSensor, leg_inverse_kinematics
-from hopperpin.exceptions import ParameterError
 from hopperpin.params import ControllerParams, FlightPlan, GroundProfile
 from hopperpin.robot.dynamics import flight_joint_torques
 from hopperpin.robot.model import HopperModel
 from hopperpin.world.terrain import Terrain
 
-#: Time step of the finite differences that give the flight reference's rates [s].
-_REFERENCE_STEP = 1e-3
+#: Time step of the finite differences that give the flight reference's rates [s]
+#: (:data:`hopperpin.seam.REFERENCE_STEP`).
+_REFERENCE_STEP = seam.REFERENCE_STEP
 
 
-#: What the controller remembers between calls, by name (the compiled engine's
-#: ``HoppingMemory``): :meth:`HoppingController.memory` and ``set_memory``.
-MEMORY_FIELDS: tuple[str, ...] = (
-    "phase",
-    "hops",
-    "armed",
-    "stance_duration",
-    "touchdown_time",
-    "touchdown_x",
-    "last_mean_speed",
-    "decompression_stiffness",
-    "placement_offset",
-    "stance_impulse",
-    "impulse_target",
-    "last_time",
-    "flight_start",
-    "angle0",
-    "length0",
-    "com0_x",
-    "com0_z",
-    "com_velocity0_x",
-    "com_velocity0_z",
-    "hip_offset_x",
-    "hip_offset_z",
-    "touchdown_eta",
-    "touchdown_hip_x",
-    "touchdown_hip_z",
-    "swing_time",
-    "foothold_z",
-)
+#: What the controller remembers between calls, by name, in the compiled engine's order
+#: (:data:`hopperpin.seam.COMPILED_CONTROLLERS`, ``hopping``): :meth:`HoppingController.memory`
+#: and ``set_memory``.
+MEMORY_FIELDS: tuple[str, ...] = seam.memory_fields("hopping")
 #: The memory's times [s] and world x positions [m], which shift with a state shifted in
 #: time or along the ground (the rest is invariant).
 MEMORY_TIMES: tuple[str, ...] = ("touchdown_time", "last_time", "flight_start", "touchdown_eta")
@@ -161,6 +138,13 @@ class HoppingController:
         self.params = params
         self.plan = self.plan if plan is None else plan
 
+    def compiled_spec(self) -> tuple[str, dict[str, Any]] | None:
+        """The compiled engine's ``hopping`` controller with these parameters; None for a
+        subclass, which the engine calls back in Python (it may override ``compute``)."""
+        if type(self) is not HoppingController:
+            return None
+        return "hopping", {"params": asdict(self.params), "plan": asdict(self.plan)}
+
     def memory(self) -> dict[str, float]:
         """What the controller remembers between calls (:data:`MEMORY_FIELDS`)."""
         return {
@@ -193,14 +177,13 @@ class HoppingController:
         }
 
     def set_memory(self, memory: dict[str, float]) -> None:
-        """Restore what :meth:`memory` returned (every field of :data:`MEMORY_FIELDS`)."""
-        missing = set(MEMORY_FIELDS) - set(memory)
-        if missing:
-            raise ParameterError(
-                f"controller memory lacks {sorted(missing)}", field="memory", value=memory
-            )
-        m = {k: float(memory[k]) for k in MEMORY_FIELDS}
-        self.phase = Phase(int(m["phase"]))
+        """Restore what :meth:`memory` returned (every field of :data:`MEMORY_FIELDS`).
+
+        Raises:
+            ParameterError: A field missing or unknown, naming them.
+        """
+        m = checked_memory(self, memory, MEMORY_FIELDS)
+        self.phase = Phase(phase_code(m["phase"], "HoppingController memory"))
         self.hops = int(m["hops"])
         self._armed = bool(m["armed"])
         self.stance_duration = m["stance_duration"]

@@ -30,11 +30,13 @@ from typing import NamedTuple
 
 import numpy as np
 
+from hopperpin import seam
 from hopperpin.exceptions import ParameterError
 from hopperpin.params import PROFILE_KINDS, GroundProfile
 
-#: Segments within this x distance of a point are searched for its feature [m].
-SEARCH_MARGIN = 0.05
+#: Segments within this x distance of a point are searched for its feature [m] (declared
+#: in :mod:`hopperpin.seam`).
+SEARCH_MARGIN = seam.SEARCH_MARGIN
 
 
 def _flat(profile: GroundProfile) -> tuple[list[float], list[float]]:

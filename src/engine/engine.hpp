@@ -3,7 +3,8 @@
 //
 // Python counterpart: hopperpin/engine/reference.py (the readable reference loop).
 // The step itself is integrators.hpp; the laws are contact.hpp, hopping.hpp
-// and passive.hpp.
+// and passive.hpp. What crosses to Python (codes, settings, constants) is declared in
+// hopperpin/seam.py, whose generated header this includes.
 #pragma once
 
 #include <atomic>
@@ -12,16 +13,17 @@
 #include <functional>
 #include <initializer_list>
 #include <memory>
+#include <stdexcept>
 #include <variant>
 #include <vector>
 
 #include <pinocchio/multibody/data.hpp>
 
+#include "generated/seam.hpp"  // Status, Cause, EventKind, Settings' fields, the constants
 #include "world/contact.hpp"
-#include "control/hopping.hpp"
+#include "control/registry.hpp"
 #include "engine/hops.hpp"
 #include "engine/integrators.hpp"
-#include "control/passive.hpp"
 #include "world/pushes.hpp"
 #include "world/terrain.hpp"
 #include "robot/robot.hpp"
@@ -33,51 +35,45 @@ namespace hopperpin {
 struct ControllerInterrupt {};
 
 // A controller written in Python, called back at the control period (the
-// bindings wrap the call so that it takes the GIL).
+// bindings wrap the calls so that they take the GIL). It has the members of a compiled
+// controller (control/registry.hpp); its memory is restored in Python.
 struct CallbackController {
-  std::function<void(double, const double*, const double*)> reset;
-  std::function<void(double, const double*, const double*, ControlOutput&)> compute;
+  std::function<void(double, const double*, const double*)> on_reset;
+  std::function<void(double, const double*, const double*, ControlOutput&)> on_compute;
   // The controller's event_value(q, v), if it has one (empty otherwise).
-  std::function<double(const double*, const double*)> event_value;
+  std::function<double(const double*, const double*)> on_event_value;
+  // The values of its memory() (empty if it has none).
+  std::function<std::vector<double>()> on_memory;
+
+  void attach(const Terrain*, ChainCache*) {}
+  void reset(double t, const double* q, const double* v) { on_reset(t, q, v); }
+  void compute(double t, const double* q, const double* v, pinocchio::Data&,
+               ControlOutput& out) {
+    on_compute(t, q, v, out);
+  }
+  bool has_event() const { return static_cast<bool>(on_event_value); }
+  double event_value(const double* q, const double* v) { return on_event_value(q, v); }
+  std::vector<double> memory() const { return on_memory ? on_memory() : std::vector<double>(); }
+  void set_memory(const std::vector<double>& values) {
+    if (!values.empty()) {
+      throw std::invalid_argument("a Python controller's memory is restored by its set_memory");
+    }
+  }
 };
 
-using Controller = std::variant<HoppingController, JointHold, HeldTorque, CallbackController>;
+// Every compiled controller of the registry, and the Python one.
+#define HOPPERPIN_CONTROLLER_TYPE(Type, kind) Type,
+using Controller =
+    std::variant<HOPPERPIN_COMPILED_CONTROLLERS(HOPPERPIN_CONTROLLER_TYPE) CallbackController>;
+#undef HOPPERPIN_CONTROLLER_TYPE
 
-constexpr double kLoadFraction = 0.1;  // hopperpin.engine.hops.LOAD_FRACTION
-
+// The engine settings of a run, the fields of hopperpin/seam.py SETTINGS: every one is read
+// by name from the Python dict (no defaults of its own). The checks' constants
+// (kBlowupSpeed, kEnergySlack, kEventTolerance, kEventIterations) are the seam's too.
 struct Settings {
-  double dt = 1e-4;
-  long control_decimation = 1;
-  long n_steps = 0;
-  long log_every = 1;
-  int integrator = kSemiImplicitEuler;
-  double fall_hip_height = 0.25;
-  double fall_body_tilt = 1.0;
-  double blowup_speed = 1e3;
-  // A controller's event inside a step is located to this fraction of the step,
-  // in at most event_iterations trial steps (hopperpin.engine.recording).
-  double event_tolerance = 1e-6;
-  long event_iterations = 12;
-  // The contact law may store and return energy, never create it: net contact
-  // work beyond the energy the ground holds, by more than this, is a divergence.
-  double energy_slack = 1.0;
-};
-
-enum Status : int { kRunning = -1, kCompleted = 0, kFell = 1, kDiverged = 2, kInterrupted = 3 };
-
-// Why a run stopped early; Python formats the message (hopperpin.engine.compiled).
-enum Cause : int {
-  kNone = 0,
-  kNonFiniteTorque = 1,
-  kNonFiniteForce = 2,
-  kNonFiniteAcceleration = 3,
-  kOverflow = 4,
-  kBlowUp = 5,
-  kEnergy = 6,
-  kFall = 7,
-  kInterrupt = 8,
-  kControllerError = 9,
-  kApex = 10,
+#define HOPPERPIN_SETTING_MEMBER(name, type) type name;
+  HOPPERPIN_SETTINGS(HOPPERPIN_SETTING_MEMBER)
+#undef HOPPERPIN_SETTING_MEMBER
 };
 
 struct StopInfo {
@@ -91,7 +87,7 @@ struct StopInfo {
 struct Event {
   double t;
   int8_t point;  // 0 heel, 1 toe
-  int8_t kind;   // 0 touchdown, 1 lift-off
+  int8_t kind;   // an EventKind
 };
 
 // A state to continue a run from (hopperpin.engine.recording.HopperState).
@@ -101,27 +97,14 @@ struct SavedState {
   std::vector<double> memory;  // the controller's, in its own field order
 };
 
-// Where one hopper's samples go: rows of preallocated arrays (numpy's).
+// Where one hopper's samples go: for every loop channel of the seam
+// (HOPPERPIN_LOOP_CHANNELS), its rows in a preallocated array (numpy's), `width` values
+// a sample.
 struct LogView {
   long capacity = 0;
-  double* t = nullptr;
-  double* q = nullptr;               // (capacity, 6)
-  double* v = nullptr;               // (capacity, 6)
-  double* a = nullptr;               // (capacity, 6)
-  double* tau = nullptr;             // (capacity, 3)
-  double* contact_force = nullptr;   // (capacity, 4)
-  double* contact_impulse = nullptr; // (capacity, 4)
-  double* ground = nullptr;          // (capacity, 4)
-  int8_t* contact_mode = nullptr;    // (capacity, 2)
-  int8_t* phase = nullptr;           // (capacity)
-  double* spring_force = nullptr;    // (capacity, 2)
-  double* spring_stiffness = nullptr;
-  double* actuator_work = nullptr;
-  double* contact_work = nullptr;
-  double* contact_normal = nullptr;  // (capacity, 4)
-  double* push_force = nullptr;      // (capacity, 2)
-  double* push_work = nullptr;
-  double* push_impulse = nullptr;    // (capacity, 2)
+#define HOPPERPIN_LOG_MEMBER(name, type, width) type* name = nullptr;
+  HOPPERPIN_LOOP_CHANNELS(HOPPERPIN_LOG_MEMBER)
+#undef HOPPERPIN_LOG_MEMBER
 };
 
 class Hopper {

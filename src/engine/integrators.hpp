@@ -1,13 +1,15 @@
 // The time-stepping schemes: one physics step of the hopper on the soft ground.
 //
 // Python counterpart: hopperpin/engine/integrators.py, the readable reference, where
-// the schemes are documented. Same operations in the same order.
+// the schemes are documented. Same operations in the same order. The schemes' codes
+// (Integrator) are the seam's INTEGRATORS (hopperpin/seam.py, generated/seam.hpp).
 #pragma once
 
 #include <cmath>
 
 #include <pinocchio/multibody/data.hpp>
 
+#include "generated/seam.hpp"  // Integrator
 #include "world/contact.hpp"
 #include "robot/chain.hpp"
 #include "world/pushes.hpp"
@@ -15,9 +17,6 @@
 #include "world/terrain.hpp"
 
 namespace hopperpin {
-
-// In the order of hopperpin.params.INTEGRATORS.
-enum Integrator : int { kSemiImplicitEuler = 0, kLinearlyImplicitEuler = 1, kMidpoint = 2 };
 
 struct StepState {
   double q[6] = {0.0}, v[6] = {0.0}, a[6] = {0.0};
