@@ -14,6 +14,7 @@ import pytest
 
 from hopperpin.analysis.metrics import hop_metrics
 from hopperpin.control.sensing import leg_inverse_kinematics
+from hopperpin.engine.sim import Simulator
 from hopperpin.params import ControllerParams, SimParams
 from hopperpin.run.scenarios import get_scenario
 
@@ -293,3 +294,27 @@ def test_literal_paper_stiffness_switch_adds_energy():
     # With height control (the default) the same hop is held near apex_height.
     regulated = hop_metrics(get_scenario("paper").with_changes(sim=SimParams(duration=1.0)).run())
     assert regulated.hops[0].apex_height < start_height
+
+
+def test_one_run_builds_the_leg_chain_once(monkeypatch) -> None:
+    """The engine, the controller's sensor, the hop record and the derived channels share
+    the model's one chain (they built three of their own)."""
+    from hopperpin import load_model
+    from hopperpin.robot import chain as chain_module
+
+    built = []
+    original = chain_module.Chain.__init__
+
+    def counting(self, hopper):
+        built.append(hopper)
+        original(self, hopper)
+
+    monkeypatch.setattr(chain_module.Chain, "__init__", counting)
+    cfg = get_scenario("paper").with_overrides({"sim.duration": 0.2})
+    hopper = load_model()  # a fresh model: no chain yet
+    result = cfg.run(hopper)
+    reference = Simulator(
+        hopper, cfg.build_controller(hopper), cfg.ground, cfg.sim, engine="reference"
+    ).run(np.array(cfg.initial.q))
+    assert result.status == reference.status == "completed"
+    assert built == [hopper]

@@ -89,7 +89,7 @@ class ApexMap:
         self.scales = np.array([c.scale for c in STATE_COORDINATES])
         self.n = len(STATE_COORDINATES)
         self.evaluations = 0
-        self._chain = Chain(hopper)
+        self._chain = Chain.of(hopper)
 
     def reduce(self, state: HopperState) -> np.ndarray:
         """The state on the section of an apex state, shape (n,)."""

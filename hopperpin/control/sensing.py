@@ -39,7 +39,7 @@ class LegSensor:
     """
 
     def __init__(self, hopper: HopperModel, terrain: Terrain | None = None) -> None:
-        self.chain = Chain(hopper)
+        self.chain = Chain.of(hopper)
         self.terrain = terrain
         self.leg = np.zeros(2)
         self.hip_velocity = np.zeros(2)

@@ -26,7 +26,7 @@ def add_derived_channels(
 ) -> None:
     """Fill in the derived channels of ``arrays`` (in place) from q, v, a and the forces."""
     q, v, a = arrays["q"], arrays["v"], arrays["a"]
-    s = Chain(hopper).evaluate(q.T, v.T, np.cos, np.sin)
+    s = Chain.of(hopper).evaluate(q.T, v.T, np.cos, np.sin)
     x, z = q[:, 0], q[:, 1]
     xd, zd = v[:, 0], v[:, 1]
     hip_a = np.column_stack(hip_acceleration(s, a.T))
@@ -70,6 +70,6 @@ def mechanical_energy(hopper: HopperModel, q: np.ndarray, v: np.ndarray) -> np.n
     Args:
         q, v: Configurations and velocities, shape (n, 6).
     """
-    s = Chain(hopper).evaluate(q.T, v.T, np.cos, np.sin)
+    s = Chain.of(hopper).evaluate(q.T, v.T, np.cos, np.sin)
     kinetic = _kinetic_energy(hopper, s, v[:, 0], v[:, 1])
     return kinetic + hopper.total_mass * hopper.gravity * s.com[1]

@@ -145,7 +145,7 @@ class HopRecorder:
     """
 
     def __init__(self, hopper: HopperModel, load_fraction: float = LOAD_FRACTION) -> None:
-        self.chain = Chain(hopper)
+        self.chain = Chain.of(hopper)
         points = hopper.contact_points_in_foot()
         self.heel, self.toe = float(points[0, 0]), float(points[1, 0])
         self.gravity = hopper.gravity

@@ -91,7 +91,7 @@ class ReferenceHopper:
             GroundContact(ground, sim.dt),
             Terrain(ground.profile),
             PushSchedule(self.pushes),
-            Chain(hopper),
+            Chain.of(hopper),
         )
         if isinstance(controller, HoppingController):
             # Its foot switch senses this hopper's ground, as in the compiled engine.

@@ -182,7 +182,7 @@ class JointBatch:
         )
         self.hopper = cfg.load_model()
         self.torque_limit = torque_limits(self.hopper)
-        self.chain = Chain(self.hopper)
+        self.chain = Chain.of(self.hopper)
         self.batch = open_engine(options.engine(engine), self.hopper, sim)
         for _ in range(n):
             self.batch.add(HeldTorque(), cfg.ground, cfg.pushes)

@@ -160,7 +160,7 @@ class FrameRenderer:
         from matplotlib.backends.backend_agg import FigureCanvasAgg
         from matplotlib.figure import Figure
 
-        self.chain = Chain(hopper)
+        self.chain = Chain.of(hopper)
         self.width, self.height = width, height
         dpi = 100.0
         self.figure = Figure(figsize=(width / dpi, height / dpi), dpi=dpi, facecolor="#f4f6fb")

@@ -17,6 +17,7 @@ agree bit for bit.
 from __future__ import annotations
 
 import math
+import weakref
 from collections.abc import Callable
 from typing import Any, NamedTuple
 
@@ -57,12 +58,25 @@ class ChainState(NamedTuple):
     """H1 and H2, relative to the ankle."""
 
 
+#: Each model's chain (:meth:`Chain.of`); a model that goes takes its chain with it.
+_CHAINS: weakref.WeakKeyDictionary[HopperModel, Chain] = weakref.WeakKeyDictionary()
+
+
 class Chain:
     """The closed-form kinematics of one hopper model.
 
     Args:
         hopper: The robot model (offsets, contact points and link centres read from it).
     """
+
+    @classmethod
+    def of(cls, hopper: HopperModel) -> Chain:
+        """The model's chain, built once per model and shared by all that evaluate it (the
+        engine, the controller's sensor, the hop record, the derived channels)."""
+        chain = _CHAINS.get(hopper)
+        if chain is None:
+            chain = _CHAINS[hopper] = cls(hopper)
+        return chain
 
     def __init__(self, hopper: HopperModel) -> None:
         self.knee_offset = hopper.knee_offset
