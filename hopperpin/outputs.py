@@ -26,6 +26,8 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from .files import check_regular
+
 #: The outputs of a run, by name or pattern (the figures as ``fig06_trajectories.png`` ...).
 OUTPUT_PATTERNS: tuple[str, ...] = (
     "results.npz",
@@ -67,6 +69,20 @@ def check_writable(target: Path) -> None:
         raise NotADirectoryError(20, "exists and is not a folder", str(existing))
     if not os.access(existing, os.W_OK | os.X_OK):
         raise PermissionError(13, "cannot write in this folder", str(existing))
+
+
+def check_replaceable(target: Path) -> None:
+    """Fail now, before a long run, if something a run would replace in ``target`` is not a
+    regular file (a folder, a FIFO, a device or a socket named ``results.npz``, say).
+
+    Raises:
+        IsADirectoryError, NotRegularFileError: Naming that path.
+    """
+    if not target.is_dir():
+        return
+    for pattern in OUTPUT_PATTERNS:
+        for path in sorted(target.glob(pattern)):
+            check_regular(path)
 
 
 def previous_outputs(target: Path) -> list[Path]:

@@ -44,7 +44,7 @@ from typing import Any
 import numpy as np
 
 from .exceptions import HopperpinError, ParameterError
-from .files import atomic_write
+from .files import atomic_write, check_regular, read_regular
 from .metrics import hop_metrics
 from .results import SimResult
 from .scenarios import RunConfig
@@ -368,7 +368,7 @@ class Journal:
         return json.dumps(head, sort_keys=True) + "\n"
 
     def _open(self) -> None:
-        raw = self.path.read_bytes() if self.path.exists() else b""
+        raw = read_regular(self.path) if check_regular(self.path) else b""
         end = raw.rfind(b"\n") + 1  # what follows the last newline is half-written
         lines = raw[:end].decode("utf-8", errors="replace").splitlines()
         self.path.parent.mkdir(parents=True, exist_ok=True)
