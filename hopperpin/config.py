@@ -81,7 +81,15 @@ if sys.version_info >= (3, 11):
 else:  # pragma: no cover - Python 3.10
     import tomli as tomllib
 
-from .exceptions import ConfigError, ParameterError, did_you_mean, format_value, type_name
+from .exceptions import (
+    ConfigError,
+    ParameterError,
+    did_you_mean,
+    format_name,
+    format_value,
+    type_name,
+)
+from .files import NotRegularFileError, read_regular
 from .model import COORDINATE_NAMES
 from .params import field_kinds
 from .scenarios import RunConfig, get_scenario
@@ -103,7 +111,9 @@ _PARAM_TABLES: tuple[str, ...] = ("ground", "controller", "flight_plan", "sim")
 
 def _error(path: str, field: str | None, value: Any, reason: str) -> ConfigError:
     """A ConfigError ``<file>: <field> = <value>: <reason>`` (or ``<file>: <reason>``)."""
-    where = f"{path}: " if field is None else f"{path}: {field} = {format_value(value)}: "
+    where = f"{path}: "
+    if field is not None:
+        where += f"{format_name(field)} = {format_value(value)}: "
     return ConfigError(where + reason, path=path, field=field, value=value, reason=reason)
 
 
@@ -111,18 +121,21 @@ def _error(path: str, field: str | None, value: Any, reason: str) -> ConfigError
 def read_toml(path: str, what: str = "configuration file") -> dict[str, Any]:
     """A TOML file's contents; every problem a :class:`~hopperpin.exceptions.ConfigError`
     naming the file (missing, a folder, unreadable, not UTF-8, invalid TOML with its
-    line and column). Configuration files and sweep specifications are read by it.
+    line and column, a FIFO, a device or a socket, which is not read). Configuration
+    files and sweep specifications are read by it.
 
     Args:
         path: The file.
         what: What the file is, as the errors name it.
     """
     try:
-        raw = Path(path).read_bytes()
+        raw = read_regular(path)
     except FileNotFoundError:
         raise _error(path, None, None, f"no such {what}") from None
     except IsADirectoryError:
         raise _error(path, None, None, f"is a directory, not a {what}") from None
+    except NotRegularFileError as exc:
+        raise _error(path, None, None, f"{exc.strerror}; a {what} is read from a file") from None
     except OSError as exc:
         raise _error(path, None, None, f"cannot read: {exc.strerror or exc}") from None
     try:
@@ -184,15 +197,14 @@ def _flatten(path: str, doc: dict[str, Any]) -> tuple[Any, dict[str, Any]]:
             flat[key] = value
         elif isinstance(value, dict):
             tables = [f"[{t}]" for t in _TABLES]
-            close = did_you_mean(f"[{key}]", tables, listing="known: " + ", ".join(tables))
+            close = did_you_mean(f"[{key}]", tables, what="known")
             raise _error(path, key, value, "unknown table" + close)
         else:
-            known = "known: " + ", ".join(_TOP_KEYS)
             raise _error(
                 path,
                 key,
                 value,
-                "unknown top-level key" + did_you_mean(key, _TOP_KEYS, listing=known),
+                "unknown top-level key" + did_you_mean(key, _TOP_KEYS, what="known"),
             )
     model_path = flat.get("model.path")
     if isinstance(model_path, str) and model_path:

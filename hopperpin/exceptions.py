@@ -10,8 +10,10 @@ from __future__ import annotations
 import difflib
 import json
 import math
+import numbers
 import re
-from collections.abc import Iterable
+from collections.abc import Iterable, Sequence
+from decimal import Decimal
 from typing import Any
 
 
@@ -145,16 +147,18 @@ def _is_core_dependency(package: str) -> bool:
 
 
 # --------------------------------------------------------------------------- message helpers
-def format_value(value: Any, limit: int = 80) -> str:
+def format_value(value: Any, limit: int = 60) -> str:
     """A value as an error message shows it: as a TOML literal, long ones abbreviated.
 
     Booleans read ``true``/``false`` and strings are double-quoted, as in a
-    configuration file or a ``--set`` option; tables read ``{...}``.
+    configuration file or a ``--set`` option; tables read ``{...}``; numbers as
+    :func:`format_number` writes them. Text longer than ``limit`` characters loses
+    its middle (``[1.0, 2.0, ...0, 9.0]``), so that a message stays one short line.
     """
     if isinstance(value, bool):
         text = "true" if value else "false"
-    elif isinstance(value, float) and not math.isfinite(value):
-        text = "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    elif isinstance(value, numbers.Real):
+        text = format_number(value)
     elif isinstance(value, str):
         text = json.dumps(value, ensure_ascii=False)
     elif isinstance(value, (list, tuple)):
@@ -164,6 +168,12 @@ def format_value(value: Any, limit: int = 80) -> str:
     else:
         text = repr(value)
     return text if len(text) <= limit else text[: limit - 20] + "..." + text[-10:]
+
+
+def format_name(name: str, limit: int = 48) -> str:
+    """A field or key name as a message shows it: one longer than ``limit`` (no field's name
+    is) cut, so that a name from a file or an option cannot make the message long."""
+    return name if len(name) <= limit else name[: limit - 3] + "..."
 
 
 def type_name(value: Any) -> str:
@@ -179,14 +189,64 @@ def type_name(value: Any) -> str:
     return f"a {type(value).__name__}"
 
 
-def did_you_mean(word: str, known: Iterable[str], *, listing: str | None = None) -> str:
-    """``"; did you mean X?"`` if a known name is close to ``word``, and an optional listing.
+def did_you_mean(
+    word: str,
+    known: Iterable[str],
+    *,
+    what: str | None = None,
+    shown: Sequence[str] | None = None,
+) -> str:
+    """``"; did you mean X?"`` if a known name is close to ``word``, and a short listing.
 
     Args:
         word: The unknown name.
         known: The names it may have meant.
-        listing: Appended as `` (listing)`` (for example the known names); ``None``: nothing.
+        what: What the names are (``"fields of sim"``, ``"keys"``); if given, the names
+            follow as `` (<what>: a, b, c)`` if they are few (:data:`LISTING_CHARS`); of
+            many, only the suggestion, or without one the :data:`CLOSEST` closest to
+            ``word``, so that the message stays one short line.
+        shown: How each of ``known`` is listed (the same order; default: as is), e.g. a
+            group's field names without the group.
     """
-    close = difflib.get_close_matches(word, list(known), n=1)
+    names = list(known)
+    close = difflib.get_close_matches(word, names, n=1)
     hint = f"; did you mean {close[0]}?" if close else ""
-    return hint + (f" ({listing})" if listing else "")
+    if what is None or not names:
+        return hint
+    labels = dict(zip(names, shown if shown is not None else names, strict=True))
+    every = ", ".join(labels.values())
+    if len(every) <= LISTING_CHARS:
+        return f"{hint} ({what}: {every})"
+    if close:
+        return hint
+    nearest = difflib.get_close_matches(word, names, n=CLOSEST, cutoff=0.0)
+    return f" ({what}, the closest of {len(names)}: {', '.join(labels[n] for n in nearest)})"
+
+
+#: A listing of known names longer than this many characters is cut to the closest few.
+LISTING_CHARS = 80
+#: How many of the closest names a cut listing shows.
+CLOSEST = 3
+
+
+def format_number(value: float, digits: int | None = None) -> str:
+    """A number as a message shows it, never hundreds of digits.
+
+    An integer of more than 15 digits reads in engineering notation (``1.845e+19``); a
+    float as ``repr`` gives it (``1e+300``: what the user wrote reads back), or to
+    ``digits`` significant digits (for derived quantities: ``1e+304``, ``9.007e+15``).
+    """
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, numbers.Integral):
+        value = int(value)
+        if abs(value) < 10**15 and digits is None:
+            return str(value)
+        mantissa, _, exponent = f"{Decimal(value):.{(digits or 4) - 1}e}".partition("e")
+        if "." in mantissa:
+            mantissa = mantissa.rstrip("0").rstrip(".")
+        return f"{mantissa}e{exponent}"
+    value = float(value)
+    if not math.isfinite(value):
+        return "nan" if math.isnan(value) else ("inf" if value > 0 else "-inf")
+    return repr(value) if digits is None else f"{value:.{digits}g}"

@@ -14,13 +14,21 @@ import math
 from dataclasses import dataclass, field, fields
 from typing import Any, get_type_hints
 
-from .exceptions import ParameterError, did_you_mean, format_value, type_name
+from .exceptions import ParameterError, did_you_mean, format_number, format_value, type_name
 
 #: Time-stepping schemes of :class:`SimParams`.
 INTEGRATORS: tuple[str, ...] = ("semi_implicit_euler", "linearly_implicit_euler", "midpoint")
 
 #: Relative tolerance on ``SimParams.control_period`` being a whole multiple of ``dt``.
 CONTROL_PERIOD_RTOL = 1e-9
+
+#: The largest integer a field takes: a signed 64-bit integer's (what numpy and the compiled
+#: engine hold a count or a seed in).
+INT_MAX = 2**63 - 1
+
+#: The most physics steps a run may have: 2**53, the most a float counts exactly (at the
+#: default step, 28 000 years of simulated time).
+MAX_STEPS = 2**53
 
 
 def _param(
@@ -136,6 +144,8 @@ def _check_kind(obj: Any, name: str, kind: str, meta: Any, value: Any) -> Any:
     if kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
             raise _fail(obj, name, value, f"must be an integer{unit}, not {type_name(value)}")
+        if abs(value) > INT_MAX:
+            raise _fail(obj, name, value, "is beyond a 64-bit integer (at most 2**63 - 1)")
     else:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise _fail(obj, name, value, f"must be a number{unit}, not {type_name(value)}")
@@ -455,6 +465,18 @@ class SimParams:
 
     def __post_init__(self) -> None:
         validate_fields(self)
+        steps = self.duration / self.dt
+        if not steps <= MAX_STEPS:  # also inf, from a dt near the smallest float
+            default = SimParams.__dataclass_fields__
+            by_dt = default["dt"].default / self.dt >= self.duration / default["duration"].default
+            name = "dt" if by_dt else "duration"
+            raise _fail(
+                self,
+                name,
+                getattr(self, name),
+                f"makes {format_number(steps, 4)} physics steps (duration / dt), more than "
+                f"the {format_number(MAX_STEPS, 4)} a run may take",
+            )
         period = self.control_period
         if period is not None:
             ratio = period / self.dt

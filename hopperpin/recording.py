@@ -38,7 +38,7 @@ import numpy as np
 from .control.base import Controller
 from .control.hopping import HoppingController
 from .derived import add_derived_channels, mechanical_energy
-from .exceptions import ParameterError
+from .exceptions import ParameterError, format_number
 from .model import HopperModel
 from .params import GroundParams, Push, SimParams
 from .results import CHANNELS, EVENT_DTYPE, RunRecord, SimResult
@@ -175,10 +175,9 @@ def check_log_size(sim: SimParams, hoppers: int = 1) -> None:
     field, value, unit = ("dt", sim.dt, "s") if by_dt else ("duration", sim.duration, "s")
     who = f"{hoppers} hoppers of " if hoppers > 1 else ""
     raise ParameterError(
-        f"sim.{field} = {value!r} {unit}: {who}{sim.n_steps} steps logged every "
-        f"{sim.log_every} would need {_size(need)} for the samples, more than the "
-        f"{_size(available)} of memory available; shorten sim.duration, lengthen sim.dt "
-        f"or raise sim.log_every",
+        f"sim.{field} = {format_number(value)} {unit}: {who}{format_number(sim.n_steps, 4)} "
+        f"steps, a sample every {format_number(sim.log_every)}, need {_size(need)} of memory, "
+        f"{_size(available)} free; shorten sim.duration, lengthen sim.dt or raise sim.log_every",
         field=f"sim.{field}",
         value=value,
     )
@@ -196,6 +195,11 @@ def allocate_log(sim: SimParams, hoppers: int = 1) -> dict[str, np.ndarray]:
 
 def _when(stop: Stop) -> str:
     return f"t = {stop.t:.6f} s (step {stop.step})"
+
+
+def _numbers(values: Any) -> str:
+    """``[1.5, nan, inf]``: a few numbers for a message, to 4 digits each."""
+    return "[" + ", ".join(f"{float(x):.4g}" for x in values) + "]"
 
 
 def stop_message(stop: Stop, sim: SimParams) -> str:
@@ -218,22 +222,21 @@ def stop_message(stop: Stop, sim: SimParams) -> str:
         )
     if c is Cause.ENERGY:
         return (
-            f"the contact law created energy by {_when(stop)}: the ground did {v[0]:.3g} J of "
-            f"net work on the robot and holds {v[1]:.3g} J; dt = {sim.dt:g} s is too large "
-            "for the ground (the step is unstable)"
+            f"the contact law created energy by {_when(stop)}: {v[0]:.3g} J of net work from "
+            f"a ground holding {v[1]:.3g} J; dt = {sim.dt:g} s is too large for the ground"
         )
     if c is Cause.LEDGER:
         return (
             f"the step created energy by {_when(stop)}: the robot gained {v[0]:.3g} J more "
-            f"than was done on it (hip height {v[1]:.3g} m, body pitch {v[2]:.3f} rad); "
-            f"dt = {sim.dt:g} s is too large for the ground (the step is unstable)"
+            f"than was done on it (hip {v[1]:.3g} m, pitch {v[2]:.3f} rad); dt = {sim.dt:g} s "
+            "is too large for the ground"
         )
     if c is Cause.NON_FINITE_TORQUE:
-        what = f"the controller returned torques {list(v[:3])}"
+        what = f"the controller returned torques {_numbers(v[:3])}"
     elif c is Cause.NON_FINITE_FORCE:
-        what = f"the contact forces were {list(v[:4])}"
+        what = f"the contact forces were {_numbers(v[:4])}"
     elif c is Cause.NON_FINITE_ACCELERATION:
-        what = f"the acceleration was {list(v[:6])}"
+        what = f"the acceleration was {_numbers(v[:6])}"
     else:
         what = "the state overflowed"
     return f"the step from {_when(stop)} made the state non-finite: {what}"

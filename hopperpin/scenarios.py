@@ -41,6 +41,7 @@ from .exceptions import (
     ParameterError,
     StiffnessWarning,
     did_you_mean,
+    format_name,
     format_value,
     type_name,
 )
@@ -489,9 +490,7 @@ def as_pushes(value: Any) -> tuple[Push, ...]:
             )
         for key in item:
             if key not in known:
-                reason = "unknown field of a push" + did_you_mean(
-                    str(key), known, listing="fields: " + ", ".join(known)
-                )
+                reason = "unknown field of a push" + did_you_mean(str(key), known, what="fields")
                 raise fail(f"{name}.{key}", item[key], reason)
         try:
             out.append(Push(**item))
@@ -521,21 +520,22 @@ def _unknown_field(name: str) -> str:
     if dot and in_group:
         leaves = [n.partition(".")[2] for n in in_group]
         return f"unknown field of {group}" + did_you_mean(
-            name, in_group, listing="fields of " + group + ": " + ", ".join(leaves)
+            name, in_group, what=f"fields of {group}", shown=leaves
         )
     if in_group:
         return f"{name} is a group of fields, not one; give one of them, e.g. {in_group[0]}"
-    prefixes = [n.partition(".")[0] for n in _FIELDS]
-    shown = dict.fromkeys(
-        n if prefixes.count(n.partition(".")[0]) == 1 else n.partition(".")[0] + ".*"
-        for n in _FIELDS
-    )
-    return "unknown field" + did_you_mean(name, _FIELDS, listing="fields: " + ", ".join(shown))
+    hint = did_you_mean(name, _FIELDS)
+    if hint:
+        return "unknown field" + hint
+    group_of = {n: n.partition(".")[0] for n in _FIELDS}
+    counts = list(group_of.values())
+    groups = dict.fromkeys(f"{g}.*" if counts.count(g) > 1 else n for n, g in group_of.items())
+    return f"unknown field (fields: {', '.join(groups)})"
 
 
 def _override_error(field: str, value: Any, reason: str, source: str | None) -> ParameterError:
     """``<field> = <value>: <reason>``, as a ConfigError naming ``source`` if given."""
-    message = f"{field} = {format_value(value)}: {reason}"
+    message = f"{format_name(field)} = {format_value(value)}: {reason}"
     if source is None:
         return ParameterError(message, field=field, value=value, reason=reason)
     return ConfigError(f"{source}: {message}", path=source, field=field, value=value, reason=reason)

@@ -71,9 +71,11 @@ from .exceptions import (
     ParameterError,
     StiffnessWarning,
     did_you_mean,
+    format_name,
     format_value,
     type_name,
 )
+from .params import INT_MAX
 from .scenarios import RunConfig, array_field, get_scenario
 
 __all__ = ["MODES", "Axis", "SweepSpec", "load_sweep_spec", "sweep_spec_from_dict"]
@@ -204,13 +206,18 @@ def _error(source: str, where: str | None, value: Any, reason: str) -> ConfigErr
     """``<file>: <where> = <value>: <reason>`` (or ``<file>: <reason>``), as config.py says it."""
     if where is None:
         return ConfigError(f"{source}: {reason}", path=source, reason=reason)
-    message = f"{source}: {where} = {format_value(value)}: {reason}"
+    message = f"{source}: {format_name(where, 60)} = {format_value(value)}: {reason}"
     field = where.rpartition("] ")[2]
     return ConfigError(message, path=source, field=field, value=value, reason=reason)
 
 
 def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _is_count(value: Any, lowest: int) -> bool:
+    """An integer (not a boolean) from ``lowest`` to a 64-bit integer's largest."""
+    return isinstance(value, int) and not isinstance(value, bool) and lowest <= value <= INT_MAX
 
 
 # --------------------------------------------------------------------------- reading
@@ -265,20 +272,19 @@ def sweep_spec_from_dict(
         raise _error(source, None, None, f"a sweep spec is a table, not {type_name(doc)}")
     for key in doc:
         if key not in _TOP_KEYS:
-            listing = "known: " + ", ".join(_TOP_KEYS)
             raise _error(
                 source,
                 str(key),
                 doc[key],
-                "unknown top-level key" + did_you_mean(str(key), _TOP_KEYS, listing=listing),
+                "unknown top-level key" + did_you_mean(str(key), _TOP_KEYS, what="known"),
             )
     name = doc.get("name", "sweep")
     if not isinstance(name, str) or not name:
         raise _error(source, "name", name, "must be a non-empty string")
     settings = _settings(source, doc)
     seed = doc.get("seed")
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
-        raise _error(source, "seed", seed, "must be an integer >= 0")
+    if seed is not None and not _is_count(seed, 0):
+        raise _error(source, "seed", seed, "must be an integer from 0 to 2**63 - 1")
     base_cfg = _base(source, doc, folder, base)
     fixed = _fields(source, "set", doc.get("set", {}))
     base_cfg = _apply(base_cfg, fixed, source)
@@ -330,7 +336,11 @@ def sweep_spec_from_dict(
             raise _error(
                 source, None, None, "random samples need a seed: add seed = <an integer >= 0>"
             )
-        if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+        if samples is None:
+            raise _error(
+                source, None, None, "[random] needs samples = N, the number of runs to draw"
+            )
+        if not _is_count(samples, 1):
             raise _error(source, "[random] samples", samples, "must be an integer >= 1")
         _check_count(source, samples, "[random] samples asks for")
         bounds = [_random_bounds(source, f, v, base_cfg) for f, v in swept.items()]
@@ -366,8 +376,8 @@ def sweep_spec_from_dict(
 def _settings(source: str, doc: Mapping[str, Any]) -> dict[str, Any]:
     out = {key: doc.get(key, default) for key, default in _SETTINGS.items()}
     n = out["last_hops"]
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise _error(source, "last_hops", n, "must be an integer >= 1")
+    if not _is_count(n, 1):
+        raise _error(source, "last_hops", n, "must be an integer from 1 to 2**63 - 1")
     tol = out["speed_tolerance"]
     if not _is_number(tol) or not math.isfinite(tol) or tol <= 0:
         raise _error(source, "speed_tolerance", tol, "must be a number > 0 [m/s]")
@@ -387,7 +397,7 @@ def _base(source: str, doc: Mapping[str, Any], folder: Any, base: RunConfig | No
         p = Path(path).expanduser()
         if not p.is_absolute():
             p = Path(folder or ".").resolve() / p
-        if not p.is_file():
+        if not p.exists():
             raise _error(source, "config", path, f"no such configuration file ({p})")
         return load_config(p)
     if "scenario" in doc or base is None:
@@ -410,6 +420,15 @@ def _fields(source: str, table_name: str, table: Any) -> dict[str, Any]:
     def walk(prefix: str, value: Any) -> None:
         # An element of an array field (``pushes[0].force[0]``) is a field too.
         if prefix in names or "[" in prefix or not isinstance(value, Mapping):
+            if prefix in out:  # once dotted (a table) and once quoted, say
+                reason = "is given twice (as a dotted and as a quoted key?): give it once"
+                raise ConfigError(
+                    f"{source}: [{table_name}] {prefix} {reason}",
+                    path=source,
+                    field=prefix,
+                    value=value,
+                    reason=reason,
+                )
             out[prefix] = value
             return
         for key, item in value.items():
@@ -494,8 +513,7 @@ def _grid_axis(source: str, field: str, value: Any) -> Axis:
                 source,
                 f"{where}.{key}",
                 value[key],
-                "unknown key of a range"
-                + did_you_mean(str(key), _RANGE_KEYS, listing="keys: " + ", ".join(_RANGE_KEYS)),
+                "unknown key of a range" + did_you_mean(str(key), _RANGE_KEYS, what="keys"),
             )
     for key in ("start", "stop", "num"):
         if key not in value:
@@ -507,7 +525,7 @@ def _grid_axis(source: str, field: str, value: Any) -> Axis:
     for key, x in (("start", start), ("stop", stop)):
         if not _is_number(x) or not math.isfinite(x):
             raise _error(source, f"{where}.{key}", x, "must be a finite number")
-    if isinstance(num, bool) or not isinstance(num, int) or num < 1:
+    if not _is_count(num, 1):
         raise _error(source, f"{where}.num", num, "must be an integer >= 1")
     _check_count(source, num, f"{where}.num asks for")
     if scale not in SCALES:
@@ -547,8 +565,7 @@ def _random_bounds(
                 source,
                 f"{where}.{key}",
                 value[key],
-                "unknown key of a random field"
-                + did_you_mean(str(key), _RANDOM_KEYS, listing="keys: " + ", ".join(_RANDOM_KEYS)),
+                "unknown key of a random field" + did_you_mean(str(key), _RANDOM_KEYS, what="keys"),
             )
     for key in ("low", "high"):
         if key not in value:
