@@ -7,7 +7,9 @@ points) live in the URDF; code reads them from the Pinocchio model through
 
 from __future__ import annotations
 
+import math
 import os
+import re
 import sys
 import tempfile
 from collections.abc import Iterator
@@ -21,7 +23,8 @@ from xml.etree import ElementTree
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import FrameNotFound, ModelError
+from .exceptions import FrameNotFound, ModelError, format_number
+from .files import NotRegularFileError, read_regular
 
 #: Generalized coordinates in the paper's order (Section II.A).
 COORDINATE_NAMES: tuple[str, ...] = ("x", "z", "beta", "theta1", "theta2", "theta3")
@@ -243,10 +246,6 @@ def _check_structure(model: pin.Model, path: Path) -> None:
         )
     if model.nq != 6 or model.nv != 6:
         raise ModelError(f"{path}: expected nq = nv = 6, found nq={model.nq}, nv={model.nv}")
-    for joint in ACTUATED_JOINTS:
-        inertia = model.inertias[model.getJointId(joint)]
-        if not inertia.mass > 0.0:
-            raise ModelError(f"{path}: the link after joint {joint!r} has mass {inertia.mass}")
     # The mechanism lies in the x-z plane: every joint frame unrotated, with no y offset,
     # and the base joints at the origin (so that q[0:2] is the ankle's position).
     for jid in range(1, model.njoints):
@@ -267,6 +266,89 @@ def _check_structure(model: pin.Model, path: Path) -> None:
             )
 
 
+#: Principal moments of inertia may break the triangle inequality by this fraction of the
+#: largest (the round-off of moments computed from a shape), no more.
+TRIANGLE_RTOL = 1e-9
+
+
+def _inertia_problem(mass: float, inertia: np.ndarray, moving: bool) -> str | None:
+    """What is physically wrong with a mass [kg] and its inertia matrix about the centre of
+    mass [kg m^2], or ``None``. A moving link needs a positive mass and a positive definite
+    inertia; a link fixed to another one may be massless (all zero), never negative."""
+    if not (math.isfinite(mass) and np.all(np.isfinite(inertia))):
+        return "has a mass or an inertia that is not finite"
+    if mass < 0 or (moving and mass <= 0):
+        return f"has mass {format_number(mass)} kg; a link's mass must be > 0"
+    a, b, c = np.linalg.eigvalsh(inertia)
+    shown = ", ".join(f"{x:.4g}" for x in (a, b, c))
+    if moving and a <= 0:
+        return f"has principal moments of inertia {shown} kg m^2: not positive definite"
+    if a < 0:
+        return f"has principal moments of inertia {shown} kg m^2; none may be negative"
+    if a + b < c * (1.0 - TRIANGLE_RTOL):
+        return (
+            f"has principal moments of inertia {shown} kg m^2, which break the triangle "
+            "inequality (the two smaller must add up to at least the largest)"
+        )
+    return None
+
+
+def _urdf_inertias(tree: ElementTree.ElementTree) -> Iterator[tuple[str, float, np.ndarray]]:
+    """Each URDF link's name, mass and inertia matrix, for the links with an ``<inertial>``
+    whose numbers parse (what does not parse is urdfdom's to report)."""
+    for link in tree.getroot().iter("link"):
+        inertial = link.find("inertial")
+        if inertial is None:
+            continue
+        mass = inertial.find("mass")
+        inertia = inertial.find("inertia")
+        values = inertia.attrib if inertia is not None else {}
+        try:
+            m = float(mass.get("value", "")) if mass is not None else 0.0
+            i = {k: float(values.get(k, "0")) for k in ("ixx", "ixy", "ixz", "iyy", "iyz", "izz")}
+        except ValueError:
+            continue
+        matrix = np.array(
+            [
+                [i["ixx"], i["ixy"], i["ixz"]],
+                [i["ixy"], i["iyy"], i["iyz"]],
+                [i["ixz"], i["iyz"], i["izz"]],
+            ]
+        )
+        yield str(link.get("name")), m, matrix
+
+
+def _check_inertias(model: pin.Model, tree: ElementTree.ElementTree, path: Path) -> None:
+    """Refuse a link whose mass is not positive or whose inertia is not positive definite or
+    breaks the triangle inequality, naming the link: each URDF link with an ``<inertial>``,
+    then each moving link as Pinocchio holds it (with the links fixed to it)."""
+    for name, mass, matrix in _urdf_inertias(tree):
+        problem = _inertia_problem(mass, matrix, moving=False)
+        if problem:
+            raise ModelError(f"{path}: link {name!r} {problem}")
+    for joint in ("base_pitch", *ACTUATED_JOINTS):
+        jid = model.getJointId(joint)
+        inertia = model.inertias[jid]
+        link = next(
+            (f.name for f in model.frames if f.type == pin.FrameType.BODY and f.parentJoint == jid),
+            joint,
+        )
+        problem = _inertia_problem(float(inertia.mass), np.asarray(inertia.inertia), moving=True)
+        if problem:
+            raise ModelError(f"{path}: link {link!r} (after joint {joint!r}) {problem}")
+
+
+#: urdfdom's note of where in its C++ source an error was raised.
+_SOURCE_NOTE = re.compile(r"\s*at line \d+ in \S+\.(?:cpp|cc|cxx|hpp|h)\b")
+
+
+def _urdf_error(text: str) -> str:
+    """urdfdom's messages in one line, without its source-file notes."""
+    text = _SOURCE_NOTE.sub("", " ".join(text.split()))
+    parts = [p.strip(" .;") for p in re.split(r"\bError:\s*", text) if p.strip(" .;")]
+    return "; ".join(dict.fromkeys(parts))
+
+
 def load_model(urdf_path: str | Path | None = None) -> HopperModel:
     """Build the hopper model from a URDF.
 
@@ -277,17 +359,25 @@ def load_model(urdf_path: str | Path | None = None) -> HopperModel:
         The model with its frame ids resolved.
 
     Raises:
-        ModelError: The file is missing or malformed, or its joints are not the
-            planar base (prismatic x, prismatic z, revolute y) followed by the
-            ankle, knee and hip.
+        ModelError: The file is missing, not a regular file or malformed, its
+            joints are not the planar base (prismatic x, prismatic z, revolute y)
+            followed by the ankle, knee and hip, or a link's mass is not positive
+            or its inertia is not positive definite or breaks the triangle
+            inequality (the message names the link).
         FrameNotFound: A required frame (``heel``, ``toe``, ``hip``, ...) is
             missing.
     """
     path = Path(urdf_path) if urdf_path is not None else default_urdf_path()
-    if not path.is_file():
-        raise ModelError(f"URDF file not found: {path}")
     try:
-        ElementTree.parse(path)
+        text = read_regular(path)
+    except NotRegularFileError as exc:
+        raise ModelError(f"{path}: {exc.strerror}; a URDF is read from a file") from None
+    except (FileNotFoundError, IsADirectoryError, NotADirectoryError):
+        raise ModelError(f"URDF file not found: {path}") from None
+    except OSError as exc:
+        raise ModelError(f"{path}: cannot read: {exc.strerror or exc}") from None
+    try:
+        tree = ElementTree.ElementTree(ElementTree.fromstring(text))
     except ElementTree.ParseError as exc:
         raise ModelError(f"{path}: malformed XML: {exc}") from None
     with _captured_stderr() as parser_output:
@@ -298,9 +388,10 @@ def load_model(urdf_path: str | Path | None = None) -> HopperModel:
         else:
             error = None
     if error is not None:
-        detail = " ".join(parser_output.text().split()) or str(error)
+        detail = _urdf_error(parser_output.text()) or _urdf_error(str(error))
         raise ModelError(f"{path}: not a valid URDF model: {detail}") from error
     _check_structure(model, path)
+    _check_inertias(model, tree, path)
     frames = {name: _frame_id(model, name) for name in REQUIRED_FRAMES}
     _check_contact_frames(model, path, frames)
     return HopperModel(
