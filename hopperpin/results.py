@@ -25,15 +25,16 @@ tests/test_terrain.py).
 from __future__ import annotations
 
 import json
+import math
 import os
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any
+from typing import Any, BinaryIO
 
 import numpy as np
 
-from .exceptions import ParameterError, ResultsFormatError
-from .files import atomic_write, json_default
+from .exceptions import ParameterError, ResultsFormatError, format_number
+from .files import NotRegularFileError, atomic_write, json_default, open_regular
 from .hops import HOP_DTYPE
 from .model import HopperModel, load_model
 from .params import ControllerParams, FlightPlan, GroundParams, GroundProfile, Push, SimParams
@@ -171,23 +172,30 @@ _NPY_MAGIC = b"\x93NUMPY"
 def _read_npz(src: Path) -> dict[str, np.ndarray]:
     """Every array of an ``.npz``, refusing pickles, as ResultsFormatError on any failure."""
     try:
-        with open(src, "rb") as handle:
-            head = handle.read(6)
+        handle = open_regular(src)
     except FileNotFoundError as exc:
         raise ResultsFormatError(f"{src}: no such results file") from exc
     except IsADirectoryError as exc:
         raise ResultsFormatError(f"{src}: a folder, not a hopperpin results file") from exc
+    except NotRegularFileError as exc:
+        raise ResultsFormatError(f"{src}: {exc.strerror}; results are read from files") from exc
     except OSError as exc:
         raise ResultsFormatError(f"{src}: cannot read: {exc.strerror or exc}") from exc
+    with handle:
+        return _read_archive(src, handle)
+
+
+def _read_archive(src: Path, handle: BinaryIO) -> dict[str, np.ndarray]:
+    """Every array of the ``.npz`` open in ``handle`` (see :func:`_read_npz`)."""
+    head = handle.read(6)
+    handle.seek(0)
     if head.startswith(_NPY_MAGIC):
         raise ResultsFormatError(f"{src}: a single .npy array, not a .npz results file")
     if not head.startswith(_ZIP_MAGIC):
         what = "an empty file" if not head else "not an .npz archive"
         raise ResultsFormatError(f"{src}: not a hopperpin results file ({what})")
     try:
-        npz = np.load(src, allow_pickle=False)
-    except FileNotFoundError as exc:
-        raise ResultsFormatError(f"{src}: no such results file") from exc
+        npz = np.load(handle, allow_pickle=False)
     except Exception as exc:  # a damaged zip archive, OSError
         raise ResultsFormatError(
             f"{src}: not a readable .npz results file: corrupted, truncated or of another "
@@ -218,6 +226,65 @@ def _read_npz(src: Path) -> dict[str, np.ndarray]:
                     f"{src}: entry {name!r} is corrupted or truncated ({type(exc).__name__}: {exc})"
                 ) from exc
     return contents
+
+
+#: Channels that may hold NaN (a centre of pressure with no load, the point-mass ZMP in
+#: flight); every other float channel is finite in every sample a run records.
+_MAY_BE_NAN = ("zmp_cop", "zmp_point_mass")
+#: Integer codes, by channel: how many values each takes, from 0 (``Phase``,
+#: ``ContactMode``; tests/test_hostile.py holds them to the enums).
+CODES = {"phase": 3, "contact_mode": 3}
+
+
+def _first(mask: np.ndarray) -> int:
+    """The first sample (first axis) where ``mask`` holds anywhere."""
+    return int(np.argmax(mask.reshape(mask.shape[0], -1).any(axis=1)))
+
+
+def _check_values(src: Path, arrays: dict[str, np.ndarray], events: np.ndarray) -> None:
+    """Refuse values no run records: a time that is not finite or does not increase
+    strictly, a non-finite state, a code out of range, an event of an unknown kind.
+
+    Raises:
+        ResultsFormatError: Naming the channel, the sample and the value.
+    """
+    t = arrays["t"]
+    for name, (_, dtype, _, _) in CHANNELS.items():
+        arr = arrays[name]
+        if dtype == "f8":
+            bad = np.isinf(arr) if name in _MAY_BE_NAN else ~np.isfinite(arr)
+            what = "infinite" if name in _MAY_BE_NAN else "not finite"
+        elif name in CODES:
+            bad = (arr < 0) | (arr >= CODES[name])
+            what = f"not a code 0 to {CODES[name] - 1}"
+        else:
+            continue
+        if bad.any():
+            k = _first(bad)
+            value = arr[k][bad[k]].flat[0] if arr.ndim > 1 else arr[k]
+            raise ResultsFormatError(
+                f"{src}: channel {name!r} is {what} at sample {k} ({format_number(value.item())}); "
+                "not results a run records"
+            )
+    if len(t) > 1:
+        steps = np.diff(t)
+        if not (steps > 0).all():
+            k = int(np.argmax(~(steps > 0)))
+            raise ResultsFormatError(
+                f"{src}: channel 't' does not increase at sample {k + 1} "
+                f"({t[k]:.6g} s, then {t[k + 1]:.6g} s); a run's times increase strictly"
+            )
+    for key, ok in (
+        ("t", np.isfinite(events["t"])),
+        ("point", np.isin(events["point"], (0, 1))),
+        ("kind", np.isin(events["kind"], (0, 1))),
+    ):
+        if not ok.all():
+            k = int(np.argmax(~ok))
+            raise ResultsFormatError(
+                f"{src}: event {k} has {key} = {format_number(events[key][k].item())}; "
+                "not an event a run records (point and kind are 0 or 1)"
+            )
 
 
 #: Keys of the ``.npz`` that are not channels.
@@ -326,9 +393,52 @@ class RunRecord:
                 if d.get(key) is not None:
                     d[key] = kind(**d[key])
             d["support"] = tuple(float(x) for x in d["support"])
+            _check_record_kinds(d)
             return cls(**d)
-        except (KeyError, TypeError, ParameterError) as exc:
+        except (KeyError, TypeError, ValueError, ParameterError) as exc:
             raise ResultsFormatError(f"{where}the run record is incomplete or bad ({exc})") from exc
+
+
+#: The kinds of a run record's plain fields (None: may be null).
+_RECORD_KINDS: dict[str, tuple[type | None, ...]] = {
+    "engine": (str,),
+    "controller": (str,),
+    "urdf": (str,),
+    "total_mass": (float,),
+    "gravity": (float,),
+    "steps": (int,),
+    "wall_time": (float,),
+    "events_located": (int,),
+    "scenario": (str, None),
+    "config": (dict, None),
+    "batch_index": (int,),
+    "batch_size": (int,),
+    "extra": (dict,),
+}
+
+
+def _check_record_kinds(d: dict[str, Any]) -> None:
+    """Refuse a record field of the wrong kind (an integer where the URDF's path belongs);
+    a float field takes an integer but must be finite. Raises TypeError or ValueError."""
+    for key, kinds in _RECORD_KINDS.items():
+        if key not in d:
+            continue
+        value = d[key]
+        if value is None and None in kinds:
+            continue
+        if float in kinds and isinstance(value, (int, float)) and not isinstance(value, bool):
+            try:
+                d[key] = float(value)
+            except OverflowError:
+                d[key] = math.inf
+            if not math.isfinite(d[key]):
+                raise ValueError(f"{key} = {format_number(value)} is not finite")
+            continue
+        if isinstance(value, bool) or not isinstance(value, tuple(k for k in kinds if k)):
+            names = {str: "a string", int: "an integer", float: "a number", dict: "a table"}
+            raise TypeError(f"{key} must be {' or '.join(names[k] for k in kinds if k)}")
+    if not all(np.isfinite(d["support"])):
+        raise ValueError("support is not finite")
 
 
 def _channel(name: str) -> property:
@@ -464,6 +574,7 @@ class SimResult:
             raise ResultsFormatError(
                 f"{src}: unknown status {status!r}; expected one of {STATUSES}"
             )
+        _check_values(src, arrays, events)
         return cls(
             status=status, message=message, arrays=arrays, record=record, events=events, hops=hops
         )

@@ -21,7 +21,7 @@ from hopperpin.config import load_config
 from hopperpin.hops import HOP_DTYPE
 from hopperpin.model import HopperModel
 from hopperpin.params import ControllerParams, GroundParams, SimParams
-from hopperpin.results import CHANNELS, EVENT_DTYPE, STATUSES, RunRecord, SimResult
+from hopperpin.results import CHANNELS, CODES, EVENT_DTYPE, STATUSES, RunRecord, SimResult
 from hopperpin.scenarios import CONTROLLERS, SCENARIOS, get_scenario
 
 SETTINGS = settings(max_examples=40, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -342,12 +342,18 @@ def test_arbitrary_config_raises_only_config_errors(top, tables) -> None:
 
 # --------------------------------------------------------------------------- results files
 def channel_array(name: str, n: int) -> st.SearchStrategy[np.ndarray]:
+    """Any values a run can record in channel ``name``: times finite and increasing, codes
+    in range, every other float finite (the ZMPs NaN too); load refuses anything else."""
     shape, dtype, _, _ = CHANNELS[name]
     size = n * int(np.prod(shape, dtype=int))
+    if name == "t":
+        times = st.lists(st.floats(-1e9, 1e9), min_size=n, max_size=n, unique=True)
+        return times.map(lambda xs: np.array(sorted(xs), dtype=dtype))
     if dtype == "i1":
-        elements = st.integers(-128, 127)
+        elements = st.integers(0, CODES[name] - 1)
     else:
-        elements = st.floats(allow_nan=True, allow_infinity=True, width=64)
+        nan = name in ("zmp_cop", "zmp_point_mass")
+        elements = st.floats(allow_nan=nan, allow_infinity=False, width=64)
     return st.lists(elements, min_size=size, max_size=size).map(
         lambda xs: np.array(xs, dtype=dtype).reshape((n, *shape))
     )
