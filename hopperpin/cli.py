@@ -18,8 +18,10 @@ Exit codes:
 * 0: success;
 * 1: the run fell or diverged (the results so far are saved);
 * 2: bad input: an unknown scenario, a bad option value, a bad or missing
-  configuration, model or results file, or a missing optional package; one
-  line on stderr names the file, field and value;
+  configuration, model or results file, a path that is not a regular file
+  (a FIFO, a device, a socket, a folder where a file belongs), or a missing
+  optional package; one line on stderr names the file or option, field and
+  value, and nothing is written (docs/input.md);
 * 130: interrupted with Ctrl-C (the results so far are saved).
 
 Every file is written atomically (to a temporary file, then renamed), so an
@@ -31,6 +33,7 @@ outputs with them as a set (:mod:`hopperpin.outputs`).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import math
 import re
@@ -38,7 +41,7 @@ import sys
 import textwrap
 import time
 import warnings
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from typing import Any, NoReturn
 
@@ -56,6 +59,7 @@ from .exceptions import (
     ResultsFormatError,
     StiffnessWarning,
     did_you_mean,
+    format_value,
 )
 from .params import INTEGRATORS, SimParams
 
@@ -567,6 +571,71 @@ def _describe_os_error(exc: OSError) -> str:
     return str(exc)
 
 
+def _check_input_file(option: str, path: Path, what: str) -> None:
+    """Refuse an input path that is missing or not a regular file, before it is opened.
+
+    Raises:
+        InputError: ``<option> <path>: no such <what>`` or ``... is a FIFO (named pipe),
+            not a regular file``.
+    """
+    from .files import check_regular
+
+    try:
+        if not check_regular(path):
+            raise InputError(f"{option} {path}: no such {what}")
+    except OSError as exc:
+        raise InputError(f"{option} {path}: {exc.strerror}") from exc
+
+
+def _check_output_file(option: str, path: Path) -> None:
+    """Refuse, before any work, an output file that cannot be written as asked: a folder, a
+    FIFO, a device or a socket at the path (which an atomic rename would replace), a name
+    too long, or a folder that cannot be written in.
+
+    Raises:
+        InputError: ``<option> <path>: <why>``.
+    """
+    from .files import NAME_MAX, NotRegularFileError, check_regular
+    from .outputs import check_writable
+
+    if len(path.name.encode("utf-8", "surrogateescape")) > NAME_MAX:
+        shown = format_value(str(path), limit=60)
+        raise InputError(f"{option} {shown}: a file name of more than {NAME_MAX} bytes")
+    try:
+        check_regular(path)
+    except IsADirectoryError as exc:
+        raise InputError(f"{option} {path}: is a folder; give the file to write") from exc
+    except NotRegularFileError as exc:
+        raise InputError(f"{option} {path}: {exc.strerror}; hopperpin replaces only files") from exc
+    except OSError as exc:
+        raise InputError(f"{option} {path}: {exc.strerror or exc}") from exc
+    try:
+        check_writable(path.parent)
+    except OSError as exc:
+        raise InputError(f"{option} {path}: {exc.filename}: {exc.strerror}") from exc
+
+
+@contextlib.contextmanager
+def _writing(option: str, path: Path) -> Iterator[None]:
+    """A failed write of the file an option names, said of the option and the path given."""
+    try:
+        yield
+    except OSError as exc:
+        raise InputError(f"{option} {path}: {exc.strerror or exc}") from exc
+
+
+def _attributed(args: argparse.Namespace, exc: ParameterError) -> InputError:
+    """A run's ParameterError (a size check, say) as an InputError naming where its field was
+    set: the option that set it, else the configuration file."""
+    given = option_overrides(args)
+    if exc.field in given:
+        return InputError(f"{given[exc.field][0]}: {describe_error(exc)}")
+    config = getattr(args, "config", None)
+    if config is not None and str(config) not in str(exc):
+        return InputError(f"{config}: {describe_error(exc)}")
+    return InputError(describe_error(exc))
+
+
 # --------------------------------------------------------------------------- simulate
 #: The command-line options that set a run's fields, option dest -> dotted field name.
 OPTION_FIELDS: dict[str, str] = {
@@ -644,8 +713,7 @@ def run_config_from_args(args: argparse.Namespace) -> Any:
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", StiffnessWarning)
         if args.config is not None:
-            if not args.config.is_file():
-                raise InputError(f"--config {args.config}: no such configuration file")
+            _check_input_file("--config", args.config, "configuration file")
             from .config import load_config
 
             cfg = load_config(args.config)
@@ -719,11 +787,12 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     figures = not args.no_figures
     animation = not args.no_animation
     _check_optional(figures, animation)
-    from .outputs import OutputFolder, check_writable, safe_name
+    from .outputs import OutputFolder, check_replaceable, check_writable, safe_name
 
     out_dir = args.out if args.out is not None else Path("out") / safe_name(cfg.name)
     try:
         check_writable(out_dir)
+        check_replaceable(out_dir)
     except OSError as exc:
         raise InputError(f"--out {out_dir}: {exc.filename}: {exc.strerror}") from exc
     hopper = cfg.load_model()
@@ -737,6 +806,8 @@ def cmd_simulate(args: argparse.Namespace) -> int:
     progress = _Progress(cfg.sim.duration, enabled=not args.quiet and sys.stderr.isatty())
     try:
         result = cfg.run(hopper, progress=progress)
+    except ParameterError as exc:  # a size the run checks (its samples' memory)
+        raise _attributed(args, exc) from exc
     finally:
         progress.close()
     code = _STATUS_EXIT.get(result.status, EXIT_RUN_FAILED)
@@ -776,7 +847,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         say(table)
     say(f"wrote {len(written)} files to {out_dir}")
     if code != EXIT_OK:
-        print(f"{_PROG}: {outcome}; the results so far are saved in {out_dir}", file=sys.stderr)
+        print(f"{_PROG}: {outcome}; results so far in {out_dir}", file=sys.stderr)
     return code
 
 
@@ -840,18 +911,28 @@ def _write_json(path: Path, payload: dict[str, Any]) -> Path:
 
 
 # --------------------------------------------------------------------------- plot
-def _load_results(path: Path) -> Any:
+def _load_results(path: Path, purpose: str) -> Any:
+    """The results in ``path``, which must hold a sample (``purpose``: what for)."""
     from .results import SimResult
 
-    return SimResult.load(path)
+    result = SimResult.load(path)
+    if len(result) == 0:
+        raise ResultsFormatError(f"{path}: holds no samples, so nothing {purpose}")
+    return result
 
 
 def cmd_plot(args: argparse.Namespace) -> int:
     """``hopperpin plot``: Figs. 6-11 from saved results."""
+    from .outputs import check_replaceable, check_writable
     from .plots import save_figures
 
-    result = _load_results(args.results)
+    result = _load_results(args.results, "to plot")
     out_dir = args.out if args.out is not None else args.results.parent
+    try:
+        check_writable(out_dir)
+        check_replaceable(out_dir)
+    except OSError as exc:
+        raise InputError(f"--out {out_dir}: {exc.filename}: {exc.strerror}") from exc
     formats = tuple(dict.fromkeys(args.formats)) if args.formats else ("png", "svg")
     written = save_figures(result, out_dir, formats=formats)
     print(f"wrote {len(written)} figures to {out_dir}")
@@ -867,10 +948,13 @@ def cmd_animate(args: argparse.Namespace) -> int:
         raise InputError(f"--fps {args.fps!r}: must be a positive number")
     from . import viz
 
-    result = _load_results(args.results)
+    if args.html is not None:
+        _check_output_file("--html", args.html)
+    result = _load_results(args.results, "to replay")
     _check_replay_memory(result, args)
     if args.html is not None:
-        path = viz.export_html(result, args.html, fps=args.fps)
+        with _writing("--html", args.html):
+            path = viz.export_html(result, args.html, fps=args.fps)
         print(f"wrote {path}")
         if args.open and not _open_in_browser(Path(path).resolve().as_uri()):
             _warn(f"--open: no web browser could be opened here; open {path} in one yourself")
@@ -954,8 +1038,11 @@ def cmd_export(args: argparse.Namespace) -> int:
     """``hopperpin export``: the robot as a MuJoCo model."""
     from .mjcf import write_mjcf
 
+    _check_output_file("--mjcf", args.mjcf)
     cfg = run_config_from_args(args)
-    path = write_mjcf(cfg.load_model(), args.mjcf, cfg.ground, dt=cfg.sim.dt)
+    hopper = cfg.load_model()
+    with _writing("--mjcf", args.mjcf):
+        path = write_mjcf(hopper, args.mjcf, cfg.ground, dt=cfg.sim.dt)
     print(f"wrote {path} (MuJoCo MJCF; load it with mujoco.MjModel.from_xml_path)")
     return EXIT_OK
 
@@ -964,23 +1051,22 @@ def cmd_export(args: argparse.Namespace) -> int:
 def cmd_stability(args: argparse.Namespace) -> int:
     """``hopperpin stability``: the periodic gait and its Floquet multipliers, to JSON."""
     from .gait import DEFAULT_STEP, gait_stability
-    from .outputs import check_writable, safe_name
+    from .outputs import safe_name
 
     cfg = run_config_from_args(args)
     step = DEFAULT_STEP if args.step is None else args.step
     if not (step > 0 and math.isfinite(step)):
         raise InputError(f"--step {args.step!r}: must be a positive number")
     out = args.out if args.out is not None else Path("out") / safe_name(cfg.name) / "stability.json"
-    if out.is_dir():
-        raise InputError(f"--out {out}: is a folder; give the JSON file to write")
+    _check_output_file("--out", out)
     try:
-        check_writable(out.parent)
-    except OSError as exc:
-        raise InputError(f"--out {out}: {exc.filename}: {exc.strerror}") from exc
-    result = gait_stability(cfg, step=step)
+        result = gait_stability(cfg, step=step)
+    except ParameterError as exc:  # a size the runs check (their samples' memory)
+        raise _attributed(args, exc) from exc
     if not args.quiet:
         print(result.table())
-    _write_json(out, result.to_dict())
+    with _writing("--out", out):
+        _write_json(out, result.to_dict())
     if not args.quiet:
         print(f"wrote {out}")
     if result.status == "failed":
@@ -992,8 +1078,9 @@ def cmd_stability(args: argparse.Namespace) -> int:
 # --------------------------------------------------------------------------- sweep
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``hopperpin sweep``: the runs of a spec into one table, resumed if interrupted."""
+    from .files import check_regular
     from .outputs import check_writable, safe_name
-    from .sweep import SweepError, run_sweep
+    from .sweep import DESCRIPTION_NAME, JOURNAL_NAME, TABLE_NAME, SweepError, run_sweep
     from .sweep_spec import load_sweep_spec
     from .sweep_table import JournalMismatch
 
@@ -1011,6 +1098,8 @@ def cmd_sweep(args: argparse.Namespace) -> int:
     out_dir = args.out if args.out is not None else Path("out") / safe_name(spec.name)
     try:
         check_writable(out_dir)
+        for name in (JOURNAL_NAME, TABLE_NAME, DESCRIPTION_NAME):
+            check_regular(out_dir / name)
     except OSError as exc:
         raise InputError(f"--out {out_dir}: {exc.filename}: {exc.strerror}") from exc
     try:

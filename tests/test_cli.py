@@ -556,7 +556,8 @@ def test_available_memory_is_a_plausible_size() -> None:
 def test_parameter_error_from_the_run_exits_2_in_one_line(
     tmp_path: Path, monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
 ) -> None:
-    """A size check inside the run (a ParameterError naming the field) is bad input."""
+    """A size check inside the run (a ParameterError naming the field) is bad input, said of
+    the option that set the field."""
     from hopperpin import ParameterError
     from hopperpin.scenarios import RunConfig
 
@@ -571,7 +572,9 @@ def test_parameter_error_from_the_run_exits_2_in_one_line(
     code = cli.main(["simulate", "--duration", "1e9", "--out", str(tmp_path / "o"), "--quiet"])
     err = capsys.readouterr().err.strip().splitlines()
     assert code == 2
-    assert err == ["hopperpin: error: sim.duration = 1e9: the log would need about 5 TB of memory"]
+    assert err == [
+        "hopperpin: error: --duration: sim.duration = 1e9: the log would need about 5 TB of memory"
+    ]
 
 
 def test_memory_error_is_one_line_not_a_traceback(
