@@ -108,13 +108,13 @@ class InitialState:
         out = []
         for i, x in enumerate(value):
             if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
-                raise fail(f"{shape}; element {i} ({COORDINATE_NAMES[i]}) is {type_name(x)}")
+                raise fail(f"element {i} ({COORDINATE_NAMES[i]}) is {type_name(x)}, not a number")
             try:
                 xf = float(x)
             except OverflowError:
                 xf = math.inf
             if not math.isfinite(xf):
-                raise fail(f"{shape}; element {i} ({COORDINATE_NAMES[i]}) is not finite")
+                raise fail(f"element {i} ({COORDINATE_NAMES[i]}) is not finite")
             out.append(xf)
         return tuple(out)
 
