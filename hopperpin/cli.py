@@ -61,7 +61,7 @@ from .exceptions import (
     did_you_mean,
     format_value,
 )
-from .params import INTEGRATORS, SimParams
+from .params import INT_MAX, INTEGRATORS, SimParams
 
 #: Exit codes.
 EXIT_OK = 0
@@ -847,7 +847,7 @@ def cmd_simulate(args: argparse.Namespace) -> int:
         say(table)
     say(f"wrote {len(written)} files to {out_dir}")
     if code != EXIT_OK:
-        print(f"{_PROG}: {outcome}; results so far in {out_dir}", file=sys.stderr)
+        print(f"{_PROG}: {outcome}; results saved in {out_dir}", file=sys.stderr)
     return code
 
 
@@ -944,8 +944,8 @@ def cmd_animate(args: argparse.Namespace) -> int:
     """``hopperpin animate``: a live replay, or the offline HTML replay with --html."""
     if not (args.speed > 0 and math.isfinite(args.speed)):
         raise InputError(f"--speed {args.speed!r}: must be a positive number")
-    if not (args.fps > 0 and math.isfinite(args.fps)):
-        raise InputError(f"--fps {args.fps!r}: must be a positive number")
+    if not (0 < args.fps <= INT_MAX):  # the replay holds it as a 64-bit integer
+        raise InputError(f"--fps {args.fps!r}: must be a positive number up to 2**63 - 1")
     from . import viz
 
     if args.html is not None:
@@ -993,12 +993,13 @@ def _check_replay_memory(result: Any, args: argparse.Namespace) -> None:
     t = result.t
     span = float(t[-1] - t[0]) if len(t) else 0.0
     if args.html is not None:
-        frames = math.floor(span * max(1, round(args.fps))) + 1
+        frames = span * max(1, round(args.fps))
+        frames = float(math.floor(frames)) + 1 if math.isfinite(frames) else frames
         per_frame, what, option = HTML_FRAME_BYTES, "the HTML replay", f"--fps {args.fps:g}"
         advice = "lower --fps"
     else:
         frames = span * args.fps / args.speed + 1
-        frames = math.floor(frames) if math.isfinite(frames) else frames
+        frames = float(math.floor(frames)) if math.isfinite(frames) else frames
         per_frame, what = LIVE_FRAME_BYTES, "the replay"
         option = f"--fps {args.fps:g}" + (f" at --speed {args.speed:g}" if args.speed != 1 else "")
         advice = "lower --fps or raise --speed"

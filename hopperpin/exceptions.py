@@ -232,15 +232,16 @@ CLOSEST = 3
 def format_number(value: float, digits: int | None = None) -> str:
     """A number as a message shows it, never hundreds of digits.
 
-    An integer of more than 15 digits reads in engineering notation (``1.845e+19``); a
-    float as ``repr`` gives it (``1e+300``: what the user wrote reads back), or to
-    ``digits`` significant digits (for derived quantities: ``1e+304``, ``9.007e+15``).
+    An integer of more than 15 digits reads in engineering notation (``1.845e+19``, to
+    ``digits`` or 4 significant digits); a float as ``repr`` gives it (``1e+300``: what the
+    user wrote reads back), or to ``digits`` significant digits (for derived quantities:
+    ``1e+304``).
     """
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, numbers.Integral):
         value = int(value)
-        if abs(value) < 10**15 and digits is None:
+        if abs(value) < 10**15:
             return str(value)
         mantissa, _, exponent = f"{Decimal(value):.{(digits or 4) - 1}e}".partition("e")
         if "." in mantissa:

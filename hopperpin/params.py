@@ -207,6 +207,8 @@ class GroundProfile:
             raise _fail(self, "angle", self.angle, "must be within (-pi/2, pi/2) [rad]")
         try:
             steps = tuple((float(x), float(h)) for x, h in self.steps)
+        except OverflowError:
+            raise _fail(self, "steps", self.steps, "a step is too large for a float") from None
         except (TypeError, ValueError):
             raise _fail(
                 self, "steps", self.steps, "must be a list of [x, height] pairs [m]"
@@ -254,6 +256,8 @@ class Push:
         validate_fields(self)
         try:
             force = tuple(float(x) for x in self.force)
+        except OverflowError:
+            raise _fail(self, "force", self.force, "is too large for a float [N]") from None
         except (TypeError, ValueError):
             raise _fail(self, "force", self.force, "must be [f_x, f_z] [N]") from None
         if len(force) != 2 or not all(math.isfinite(x) for x in force):

@@ -215,6 +215,14 @@ def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
 
 
+def _is_finite(value: Any) -> bool:
+    """A number (not a boolean) that is a finite float (an integer of 400 digits is not)."""
+    try:
+        return _is_number(value) and math.isfinite(value)
+    except OverflowError:
+        return False
+
+
 def _is_count(value: Any, lowest: int) -> bool:
     """An integer (not a boolean) from ``lowest`` to a 64-bit integer's largest."""
     return isinstance(value, int) and not isinstance(value, bool) and lowest <= value <= INT_MAX
@@ -379,7 +387,7 @@ def _settings(source: str, doc: Mapping[str, Any]) -> dict[str, Any]:
     if not _is_count(n, 1):
         raise _error(source, "last_hops", n, "must be an integer from 1 to 2**63 - 1")
     tol = out["speed_tolerance"]
-    if not _is_number(tol) or not math.isfinite(tol) or tol <= 0:
+    if not _is_finite(tol) or tol <= 0:
         raise _error(source, "speed_tolerance", tol, "must be a number > 0 [m/s]")
     out["speed_tolerance"] = float(tol)
     if not isinstance(out["multipliers"], bool):
@@ -523,7 +531,7 @@ def _grid_axis(source: str, field: str, value: Any) -> Axis:
     start, stop, num = value["start"], value["stop"], value["num"]
     scale = value.get("scale", "linear")
     for key, x in (("start", start), ("stop", stop)):
-        if not _is_number(x) or not math.isfinite(x):
+        if not _is_finite(x):
             raise _error(source, f"{where}.{key}", x, "must be a finite number")
     if not _is_count(num, 1):
         raise _error(source, f"{where}.num", num, "must be an integer >= 1")
@@ -573,7 +581,7 @@ def _random_bounds(
                 source, where, value, f"random samples need low and high; {key} is missing"
             )
         x = value[key]
-        if not _is_number(x) or not math.isfinite(x):
+        if not _is_finite(x):
             raise _error(source, f"{where}.{key}", x, "must be a finite number")
     low, high = float(value["low"]), float(value["high"])
     scale = value.get("scale", "linear")

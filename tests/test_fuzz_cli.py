@@ -137,6 +137,7 @@ scalars = st.one_of(
 values = st.one_of(
     scalars,
     st.lists(scalars, max_size=7),
+    st.lists(st.lists(edge_numbers, max_size=3), max_size=3),
     st.dictionaries(st.sampled_from(["force", "start", "duration", "x"]), scalars, max_size=3),
 )
 
@@ -281,6 +282,8 @@ set_strings = st.one_of(
 @example(sets=["sim.dt=5e-324"], command="export")
 @example(sets=["sim.log_every=18446744073709551616"], command="simulate")
 @example(sets=["controller.desired_sped=1"], command="simulate")
+@example(sets=[f"ground.profile.steps=[[1{'0' * 400}, 0]]"], command="export")
+@example(sets=[f"pushes=[{{force = [1{'0' * 400}, 0], start = 1}}]"], command="export")
 def test_set_strings(sets: list[str], command: str) -> None:
     options = [word for text in sets for word in ("--set", text)]
     with in_fresh_folder() as folder:
@@ -367,6 +370,7 @@ SWEEP_OUTPUTS = {"o", "o/journal.jsonl", "o/sweep.csv", "o/sweep.json"}
     '"controller.desired_speed" = {low = 0.1, high = 0.2}\n'
 )
 @example(spec='[set]\nsim.duration = 0.01\n"initial.q[1]" = [0, 0, 0, 0, 0, 1e16]\n')
+@example(spec=f"speed_tolerance = 1{'0' * 400}\n[set]\nsim.duration = 0.01\n")
 def test_sweep_specs(spec: str) -> None:
     with in_fresh_folder() as folder:
         Path("s.toml").write_text(spec, encoding="utf-8")
@@ -458,7 +462,7 @@ def apply_recipe(raw: bytes, recipe: tuple[Any, ...]) -> bytes:
     return buffer.getvalue()
 
 
-FPS = st.sampled_from(["30", "1e9", "0", "-1", "nan", "inf", "1e-300", "5"])
+FPS = st.sampled_from(["30", "1e9", "0", "-1", "nan", "inf", "1e-300", "5", "1e18", "1e308"])
 
 
 @fuzz("results")
@@ -470,6 +474,7 @@ FPS = st.sampled_from(["30", "1e9", "0", "-1", "nan", "inf", "1e-300", "5"])
 @example(recipe=("entry", "q", "fill", NAN, "all"), fps="30")
 @example(recipe=("entry", "phase", "fill", 99, "all"), fps="30")
 @example(recipe=("record", "top", 17, -1), fps="30")  # the URDF's path an integer
+@example(recipe=("entry", "t", "one", 0, "all"), fps="1e308")  # one frame at 1e308 fps
 def test_results_files_replayed(recipe: tuple[Any, ...], fps: str) -> None:
     raw = base_results()
     with in_fresh_folder() as folder:

@@ -328,6 +328,8 @@ def test_urdf_errors_leave_out_the_parsers_source_files(tmp_path: Path) -> None:
         ("sim.log_every=18446744073709551616", ("sim.log_every", "1.845e+19", "64-bit")),
         ("ground.profile.seed=1180591620717411303424", ("ground.profile.seed", "1.181e+21")),
         ("sim.duration=1" + "0" * 400, ("sim.duration", "1e+400", "too large for a float")),
+        ("ground.profile.steps=[[1" + "0" * 400 + ", 0]]", ("steps", "too large for a float")),
+        ("pushes=[{force = [1" + "0" * 400 + ", 0], start = 1}]", ("force", "too large")),
     ],
 )
 @pytest.mark.parametrize("command", ["simulate", "export", "stability"])
@@ -359,6 +361,28 @@ def test_a_configuration_files_numbers_are_refused_naming_the_file(
     code, err = run(["simulate", "--config", "run.toml", "--out", "o"], capsys)
     assert_refused(code, err, "run.toml", *words)
     assert files_in(tmp_path) == {"run.toml"}
+
+
+def test_a_sweep_setting_beyond_a_float_is_refused(tmp_path: Path, monkeypatch, capsys) -> None:
+    monkeypatch.chdir(tmp_path)
+    Path("s.toml").write_text(f"speed_tolerance = 1{'0' * 400}\n[grid]\nsim.dt = [1e-4]\n")
+    code, err = run(["sweep", "s.toml", "--workers", "0", "--out", "o"], capsys)
+    assert_refused(code, err, "s.toml", "speed_tolerance = 1e+400")
+    assert files_in(tmp_path) == {"s.toml"}
+
+
+@pytest.mark.parametrize("fps", ["1e308", "inf", "nan"])
+def test_a_frame_rate_beyond_64_bits_is_refused(saved: Path, tmp_path: Path, capsys, fps: str):
+    def first(d: dict) -> None:  # one sample: one frame, whatever the rate
+        for key in [k for k in d if _header_or_channel(k)]:
+            d[key] = d[key][:1]
+
+    path = _mutated(saved, tmp_path, first)
+    code, err = run(
+        ["animate", str(path), "--html", str(tmp_path / "r.html"), "--fps", fps], capsys
+    )
+    assert_refused(code, err, "--fps", "2**63 - 1")
+    assert files_in(tmp_path) == {"r.npz"}
 
 
 def test_a_sweep_seed_beyond_64_bits_is_refused(tmp_path: Path, monkeypatch, capsys) -> None:
