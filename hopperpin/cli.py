@@ -1077,6 +1077,11 @@ def cmd_stability(args: argparse.Namespace) -> int:
 
 
 # --------------------------------------------------------------------------- sweep
+#: The most worker processes ``--workers`` asks for (beyond any machine's cores; a count the
+#: process pool's queues cannot hold was a traceback).
+MAX_WORKERS = 4096
+
+
 def cmd_sweep(args: argparse.Namespace) -> int:
     """``hopperpin sweep``: the runs of a spec into one table, resumed if interrupted."""
     from .files import check_regular
@@ -1087,8 +1092,11 @@ def cmd_sweep(args: argparse.Namespace) -> int:
 
     if args.workers is not None and args.scheduler is not None:
         raise InputError("--workers and --scheduler: give one (a cluster's workers run the runs)")
-    if args.workers is not None and args.workers < 0:
-        raise InputError(f"--workers {args.workers}: must be >= 0 (0: in this process)")
+    if args.workers is not None and not 0 <= args.workers <= MAX_WORKERS:
+        raise InputError(
+            f"--workers {format_value(args.workers)}: must be >= 0 (0: in this process) and "
+            f"at most {MAX_WORKERS}"
+        )
     if not args.no_figures:
         _check_optional(figures=True, animation=False)
     with warnings.catch_warnings(record=True) as caught:

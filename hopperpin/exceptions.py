@@ -147,7 +147,7 @@ def _is_core_dependency(package: str) -> bool:
 
 
 # --------------------------------------------------------------------------- message helpers
-def format_value(value: Any, limit: int = 60) -> str:
+def format_value(value: Any, limit: int = 50) -> str:
     """A value as an error message shows it: as a TOML literal, long ones abbreviated.
 
     Booleans read ``true``/``false`` and strings are double-quoted, as in a

@@ -169,6 +169,14 @@ _ZIP_MAGIC = (b"PK\x03\x04", b"PK\x05\x06")
 _NPY_MAGIC = b"\x93NUMPY"
 
 
+def _brief(exc: BaseException, named: bool = False) -> str:
+    """An exception's text for a message, in one line and at most about 80 characters (a
+    damaged archive's error can quote kilobytes of it)."""
+    text = " ".join(str(exc).split())
+    text = f"{type(exc).__name__}: {text}" if named else text
+    return text if len(text) <= 80 else text[:77] + "..."
+
+
 def _read_npz(src: Path) -> dict[str, np.ndarray]:
     """Every array of an ``.npz``, refusing pickles, as ResultsFormatError on any failure."""
     try:
@@ -199,7 +207,7 @@ def _read_archive(src: Path, handle: BinaryIO) -> dict[str, np.ndarray]:
     except Exception as exc:  # a damaged zip archive, OSError
         raise ResultsFormatError(
             f"{src}: not a readable .npz results file: corrupted, truncated or of another "
-            f"kind ({type(exc).__name__}: {exc})"
+            f"kind ({_brief(exc, named=True)})"
         ) from exc
     if not isinstance(npz, np.lib.npyio.NpzFile):
         raise ResultsFormatError(f"{src}: a single .npy array, not a .npz results file")
@@ -208,7 +216,7 @@ def _read_archive(src: Path, handle: BinaryIO) -> dict[str, np.ndarray]:
         try:
             names = list(npz.files)
         except Exception as exc:
-            raise ResultsFormatError(f"{src}: corrupted .npz archive ({exc})") from exc
+            raise ResultsFormatError(f"{src}: corrupted .npz archive ({_brief(exc)})") from exc
         for name in names:
             try:
                 contents[name] = npz[name]
@@ -219,11 +227,11 @@ def _read_archive(src: Path, handle: BinaryIO) -> dict[str, np.ndarray]:
                         f"writes and will not unpickle"
                     ) from exc
                 raise ResultsFormatError(
-                    f"{src}: entry {name!r} is corrupted or truncated ({exc})"
+                    f"{src}: entry {name!r} is corrupted or truncated ({_brief(exc)})"
                 ) from exc
             except Exception as exc:  # zipfile.BadZipFile, zlib.error, EOFError ...
                 raise ResultsFormatError(
-                    f"{src}: entry {name!r} is corrupted or truncated ({type(exc).__name__}: {exc})"
+                    f"{src}: entry {name!r} is corrupted or truncated ({_brief(exc, named=True)})"
                 ) from exc
     return contents
 
@@ -375,7 +383,9 @@ class RunRecord:
         try:
             d = json.loads(text)
         except ValueError as exc:
-            raise ResultsFormatError(f"{where}the run record is not valid JSON ({exc})") from exc
+            raise ResultsFormatError(
+                f"{where}the run record is not valid JSON ({_brief(exc)})"
+            ) from exc
         if not isinstance(d, dict):
             raise ResultsFormatError(f"{where}the run record is not a JSON object")
         try:
@@ -396,7 +406,9 @@ class RunRecord:
             _check_record_kinds(d)
             return cls(**d)
         except (KeyError, TypeError, ValueError, ParameterError) as exc:
-            raise ResultsFormatError(f"{where}the run record is incomplete or bad ({exc})") from exc
+            raise ResultsFormatError(
+                f"{where}the run record is incomplete or bad ({_brief(exc)})"
+            ) from exc
 
 
 #: The kinds of a run record's plain fields (None: may be null).

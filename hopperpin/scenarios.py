@@ -530,7 +530,7 @@ def _unknown_field(name: str) -> str:
     group_of = {n: n.partition(".")[0] for n in _FIELDS}
     counts = list(group_of.values())
     groups = dict.fromkeys(f"{g}.*" if counts.count(g) > 1 else n for n, g in group_of.items())
-    return f"unknown field (fields: {', '.join(groups)})"
+    return f"unknown field ({', '.join(groups)})"
 
 
 def _override_error(field: str, value: Any, reason: str, source: str | None) -> ParameterError:

@@ -292,7 +292,7 @@ def sweep_spec_from_dict(
     settings = _settings(source, doc)
     seed = doc.get("seed")
     if seed is not None and not _is_count(seed, 0):
-        raise _error(source, "seed", seed, "must be an integer from 0 to 2**63 - 1")
+        raise _error(source, "seed", seed, "must be an integer >= 0, at most 2**63 - 1")
     base_cfg = _base(source, doc, folder, base)
     fixed = _fields(source, "set", doc.get("set", {}))
     base_cfg = _apply(base_cfg, fixed, source)
@@ -385,7 +385,7 @@ def _settings(source: str, doc: Mapping[str, Any]) -> dict[str, Any]:
     out = {key: doc.get(key, default) for key, default in _SETTINGS.items()}
     n = out["last_hops"]
     if not _is_count(n, 1):
-        raise _error(source, "last_hops", n, "must be an integer from 1 to 2**63 - 1")
+        raise _error(source, "last_hops", n, "must be an integer >= 1, at most 2**63 - 1")
     tol = out["speed_tolerance"]
     if not _is_finite(tol) or tol <= 0:
         raise _error(source, "speed_tolerance", tol, "must be a number > 0 [m/s]")

@@ -371,6 +371,7 @@ SWEEP_OUTPUTS = {"o", "o/journal.jsonl", "o/sweep.csv", "o/sweep.json"}
 )
 @example(spec='[set]\nsim.duration = 0.01\n"initial.q[1]" = [0, 0, 0, 0, 0, 1e16]\n')
 @example(spec=f"speed_tolerance = 1{'0' * 400}\n[set]\nsim.duration = 0.01\n")
+@example(spec='[set]\nsim.duration = 0.01\n"0000000" = [0, 0, 0, 1.3407807929858133e+154]\n')
 def test_sweep_specs(spec: str) -> None:
     with in_fresh_folder() as folder:
         Path("s.toml").write_text(spec, encoding="utf-8")
@@ -475,6 +476,7 @@ FPS = st.sampled_from(["30", "1e9", "0", "-1", "nan", "inf", "1e-300", "5", "1e1
 @example(recipe=("entry", "phase", "fill", 99, "all"), fps="30")
 @example(recipe=("record", "top", 17, -1), fps="30")  # the URDF's path an integer
 @example(recipe=("entry", "t", "one", 0, "all"), fps="1e308")  # one frame at 1e308 fps
+@example(recipe=("flip", 27, 1), fps="30")  # zipfile's error quoted the damaged header
 def test_results_files_replayed(recipe: tuple[Any, ...], fps: str) -> None:
     raw = base_results()
     with in_fresh_folder() as folder:

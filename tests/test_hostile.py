@@ -385,6 +385,15 @@ def test_a_frame_rate_beyond_64_bits_is_refused(saved: Path, tmp_path: Path, cap
     assert files_in(tmp_path) == {"r.npz"}
 
 
+@pytest.mark.parametrize("workers", ["-1", "4097", "100000000000000000000"])
+def test_a_worker_count_out_of_range_is_refused(tmp_path: Path, monkeypatch, capsys, workers):
+    monkeypatch.chdir(tmp_path)
+    Path("s.toml").write_text("[set]\nsim.duration = 0.01\n[grid]\nsim.dt = [1e-4]\n")
+    code, err = run(["sweep", "s.toml", "--workers", workers, "--out", "o"], capsys)
+    assert_refused(code, err, "--workers", "4096")
+    assert files_in(tmp_path) == {"s.toml"}
+
+
 def test_a_sweep_seed_beyond_64_bits_is_refused(tmp_path: Path, monkeypatch, capsys) -> None:
     monkeypatch.chdir(tmp_path)
     Path("s.toml").write_text(
@@ -429,7 +438,7 @@ def test_random_samples_missing_says_what_is_missing(tmp_path: Path, monkeypatch
         (["simulate", "--set", "controller.desired_sped=1"], ("controller.desired_speed?",)),
         (["simulate", "--set", "controller.qqqqqqqqqqqq=1"], ("the closest of 24:",)),
         (["simulate", "--set", "flight_plan.bogus_field_name=1"], ("flight_plan",)),
-        (["simulate", "--set", "foo=1"], ("unknown field", "sim.*")),
+        (["simulate", "--set", "foo=1"], ("unknown field (name,", "sim.*")),
         (["simulate", "--set", "controllr.desired_speed=1"], ("controller.desired_speed?",)),
         (["simulate", "--set", "ground.profile.kin=1"], ("ground.profile.kind?",)),
         (["simulate", "--set", "pushes=[{forse = [1, 0], start = 1}]"], ("fields: force",)),
