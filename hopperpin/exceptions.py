@@ -83,13 +83,16 @@ class FrameNotFound(ModelError, KeyError):
 
     Attributes:
         frame: The missing frame's name.
+        available: The model's frames.
     """
 
-    def __init__(self, frame: str, available: list[str]) -> None:
+    def __init__(self, frame: str, available: list[str], path: object = None) -> None:
         self.frame = frame
         self.available = available
+        where = f"{path}: " if path is not None else ""
         super().__init__(
-            f"frame {frame!r} not found in the model; available frames: {', '.join(available)}"
+            f"{where}frame {frame!r} not found in the model"
+            + did_you_mean(frame, available, what="frames")
         )
 
     def __str__(self) -> str:  # KeyError would otherwise quote the message

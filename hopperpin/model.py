@@ -23,7 +23,7 @@ from xml.etree import ElementTree
 import numpy as np
 import pinocchio as pin
 
-from .exceptions import FrameNotFound, ModelError, format_number
+from .exceptions import FrameNotFound, ModelError, format_name, format_number
 from .files import NotRegularFileError, read_regular
 
 #: Generalized coordinates in the paper's order (Section II.A).
@@ -217,9 +217,9 @@ def _captured_stderr() -> Iterator[_Captured]:
             captured._text = tmp.read().decode("utf-8", "replace")
 
 
-def _frame_id(model: pin.Model, name: str) -> int:
+def _frame_id(model: pin.Model, name: str, path: Path | None = None) -> int:
     if not model.existFrame(name):
-        raise FrameNotFound(name, [f.name for f in model.frames])
+        raise FrameNotFound(name, [f.name for f in model.frames], path)
     return int(model.getFrameId(name))
 
 
@@ -239,11 +239,18 @@ def _check_structure(model: pin.Model, path: Path) -> None:
     names = list(model.names)[1:]
     kinds = [j.shortname() for j in model.joints][1:]
     expected_names = list(BASE_JOINTS + ACTUATED_JOINTS)
-    if names != expected_names or tuple(kinds) != _EXPECTED_JOINT_TYPES:
+    if len(names) != len(expected_names):
+        found = format_name(", ".join(map(repr, names)), 70)
         raise ModelError(
-            f"{path}: not the planar hopper: expected joints {expected_names} of types "
-            f"{list(_EXPECTED_JOINT_TYPES)}, found {names} of types {kinds}"
+            f"{path}: not the planar hopper: found joints {found}; expected "
+            f"{', '.join(expected_names)} (prismatic x, z; revolute y, four times)"
         )
+    for i, (name, kind) in enumerate(zip(names, kinds, strict=True)):
+        if (name, kind) != (expected_names[i], _EXPECTED_JOINT_TYPES[i]):
+            raise ModelError(
+                f"{path}: not the planar hopper: joint {i + 1} is {format_name(name)!r} of type "
+                f"{kind}, expected {expected_names[i]!r} of type {_EXPECTED_JOINT_TYPES[i]}"
+            )
     if model.nq != 6 or model.nv != 6:
         raise ModelError(f"{path}: expected nq = nv = 6, found nq={model.nq}, nv={model.nv}")
     # The mechanism lies in the x-z plane: every joint frame unrotated, with no y offset,
@@ -276,20 +283,17 @@ def _inertia_problem(mass: float, inertia: np.ndarray, moving: bool) -> str | No
     mass [kg m^2], or ``None``. A moving link needs a positive mass and a positive definite
     inertia; a link fixed to another one may be massless (all zero), never negative."""
     if not (math.isfinite(mass) and np.all(np.isfinite(inertia))):
-        return "has a mass or an inertia that is not finite"
+        return "a mass or an inertia that is not finite"
     if mass < 0 or (moving and mass <= 0):
-        return f"has mass {format_number(mass)} kg; a link's mass must be > 0"
+        return f"mass {format_number(mass)} kg, not > 0"
     a, b, c = np.linalg.eigvalsh(inertia)
-    shown = ", ".join(f"{x:.4g}" for x in (a, b, c))
+    shown = "principal moments " + ", ".join(f"{x:.4g}" for x in (a, b, c)) + " kg m^2"
     if moving and a <= 0:
-        return f"has principal moments of inertia {shown} kg m^2: not positive definite"
+        return f"{shown}: not positive definite"
     if a < 0:
-        return f"has principal moments of inertia {shown} kg m^2; none may be negative"
+        return f"{shown}: one negative"
     if a + b < c * (1.0 - TRIANGLE_RTOL):
-        return (
-            f"has principal moments of inertia {shown} kg m^2, which break the triangle "
-            "inequality (the two smaller must add up to at least the largest)"
-        )
+        return f"{shown}: they break the triangle inequality"
     return None
 
 
@@ -325,7 +329,7 @@ def _check_inertias(model: pin.Model, tree: ElementTree.ElementTree, path: Path)
     for name, mass, matrix in _urdf_inertias(tree):
         problem = _inertia_problem(mass, matrix, moving=False)
         if problem:
-            raise ModelError(f"{path}: link {name!r} {problem}")
+            raise ModelError(f"{path}: link {name!r}: {problem}")
     for joint in ("base_pitch", *ACTUATED_JOINTS):
         jid = model.getJointId(joint)
         inertia = model.inertias[jid]
@@ -335,7 +339,28 @@ def _check_inertias(model: pin.Model, tree: ElementTree.ElementTree, path: Path)
         )
         problem = _inertia_problem(float(inertia.mass), np.asarray(inertia.inertia), moving=True)
         if problem:
-            raise ModelError(f"{path}: link {link!r} (after joint {joint!r}) {problem}")
+            raise ModelError(f"{path}: link {link!r} (after joint {joint!r}): {problem}")
+
+
+#: The largest condition number of the mass matrix accepted: beyond it a solve with the
+#: matrix keeps fewer than 4 of a double's 16 digits (the shipped model's is 3.4e4).
+MAX_CONDITION = 1e12
+
+
+def _check_mass_matrix(model: pin.Model, path: Path) -> None:
+    """Refuse a model whose joint-space mass matrix (at q = 0) is not finite or is too
+    ill-conditioned to solve with: masses or inertias that each pass but are far out of
+    scale with each other (a link of 1e300 kg)."""
+    with np.errstate(all="ignore"):
+        upper = pin.crba(model, model.createData(), np.zeros(model.nq))
+        mass_matrix = np.triu(upper) + np.triu(upper, 1).T
+        finite = bool(np.all(np.isfinite(mass_matrix)))
+        condition = np.linalg.cond(mass_matrix) if finite else math.inf
+    if not condition <= MAX_CONDITION:
+        raise ModelError(
+            f"{path}: the mass matrix at q = 0 has condition number {format_number(condition, 3)}"
+            f" (at most {MAX_CONDITION:g}): the links' masses and inertias are out of scale"
+        )
 
 
 #: urdfdom's note of where in its C++ source an error was raised.
@@ -343,10 +368,12 @@ _SOURCE_NOTE = re.compile(r"\s*at line \d+ in \S+\.(?:cpp|cc|cxx|hpp|h)\b")
 
 
 def _urdf_error(text: str) -> str:
-    """urdfdom's messages in one line, without its source-file notes."""
+    """urdfdom's first two messages (the cause, and where) in one short line, without its
+    source-file notes."""
     text = _SOURCE_NOTE.sub("", " ".join(text.split()))
     parts = [p.strip(" .;") for p in re.split(r"\bError:\s*", text) if p.strip(" .;")]
-    return "; ".join(dict.fromkeys(parts))
+    line = "; ".join(list(dict.fromkeys(parts))[:2])
+    return line if len(line) <= 100 else line[:97] + "..."
 
 
 def load_model(urdf_path: str | Path | None = None) -> HopperModel:
@@ -389,10 +416,11 @@ def load_model(urdf_path: str | Path | None = None) -> HopperModel:
             error = None
     if error is not None:
         detail = _urdf_error(parser_output.text()) or _urdf_error(str(error))
-        raise ModelError(f"{path}: not a valid URDF model: {detail}") from error
+        raise ModelError(f"{path}: invalid URDF: {detail}") from error
     _check_structure(model, path)
     _check_inertias(model, tree, path)
-    frames = {name: _frame_id(model, name) for name in REQUIRED_FRAMES}
+    _check_mass_matrix(model, path)
+    frames = {name: _frame_id(model, name, path) for name in REQUIRED_FRAMES}
     _check_contact_frames(model, path, frames)
     return HopperModel(
         model=model,

@@ -28,6 +28,7 @@ import sys
 import warnings
 from collections.abc import Callable, Mapping
 from dataclasses import asdict, dataclass, field, fields, replace
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -361,8 +362,9 @@ class RunConfig:
             try:
                 hopper = cfg.load_model()
             except ModelError as exc:
+                why = str(exc).removeprefix(f"{Path(cfg.model_path or '')}: ")  # named once
                 raise _override_error(
-                    "model.path", cfg.model_path, f"cannot load the model: {exc}", source
+                    "model.path", cfg.model_path, f"cannot load the model: {why}", source
                 ) from exc
             check_step_size(cfg, hopper, source=source, stacklevel=None)
         return cfg

@@ -1,7 +1,8 @@
 """A fuzzer of the command line: generated input through ``hopperpin.cli.main``, in-process.
 
-Hypothesis generates configuration files, ``--set`` strings, sweep specs and results files
-(a real run's, mutated), and each goes through the command line's entry point with its
+Hypothesis generates configuration files, ``--set`` strings, sweep specs, robot
+descriptions (the shipped URDF's values changed) and results files (a real run's, mutated),
+and each goes through the command line's entry point with its
 output captured. Every example must keep the contract (:func:`check_contract`):
 
 * the exit code is 0, 1 or 2, and no exception escapes (no traceback);
@@ -43,7 +44,7 @@ from hopperpin.scenarios import SCENARIOS, RunConfig, get_scenario
 #: The longest error line accepted [characters], "hopperpin: error: " included.
 LIMIT = 200
 #: Examples per test (the plot test draws figures, 3-4 s each: fewer).
-EXAMPLES = {"config": 150, "set": 200, "sweep": 100, "results": 150, "plot": 12}
+EXAMPLES = {"config": 150, "set": 200, "sweep": 100, "urdf": 100, "results": 150, "plot": 12}
 #: ``HOPPERPIN_FUZZ_SCALE=10`` runs ten times as many examples, and ``HOPPERPIN_FUZZ_RANDOM=1``
 #: new ones on every run (or those of ``pytest --hypothesis-seed=N``): a longer hunt, by hand.
 SCALE = float(os.environ.get("HOPPERPIN_FUZZ_SCALE", "1"))
@@ -377,6 +378,42 @@ def test_sweep_specs(spec: str) -> None:
         Path("s.toml").write_text(spec, encoding="utf-8")
         argv = ["sweep", "s.toml", "--workers", "0", "--out", "o", "--no-figures", "-q"]
         check_contract(argv, folder, SWEEP_OUTPUTS)
+
+
+# --------------------------------------------------------------------------- robot descriptions
+from hopperpin.model import default_urdf_path  # noqa: E402
+
+URDF = default_urdf_path().read_text(encoding="utf-8")
+#: Every attribute value of the shipped URDF, as (start, end) of its text.
+ATTRIBUTES = [m.span(1) for m in re.finditer(r'="([^"]*)"', URDF)]
+URDF_VALUES = ("nan", "inf", "-inf", "1e400", "-1", "0", "-0", "1e-300", "1e300", "", "abc")
+URDF_VALUES += ("nan 0 0", "1e300 0 0", "0 0", "1 2 3 4", "0 1e-300 0", "-0.5", "3.1416 0 0")
+urdf_recipes = st.lists(
+    st.tuples(st.integers(0, len(ATTRIBUTES) - 1), st.sampled_from(URDF_VALUES)),
+    min_size=1,
+    max_size=3,
+)
+
+
+def mutated_urdf(recipe: list[tuple[int, str]]) -> str:
+    """The shipped URDF with the attribute values ``recipe`` names replaced."""
+    text = URDF
+    for index, value in sorted(recipe, reverse=True):  # from the end: the spans hold
+        start, end = ATTRIBUTES[index]
+        text = text[:start] + value + text[end:]
+    return text
+
+
+@fuzz("urdf")
+@given(recipe=urdf_recipes, command=st.sampled_from(["info", "export"]))
+def test_robot_descriptions(recipe: list[tuple[int, str]], command: str) -> None:
+    with in_fresh_folder() as folder:
+        Path("h.urdf").write_text(mutated_urdf(recipe), encoding="utf-8")
+        if command == "info":
+            check_contract(["info", "--urdf", "h.urdf"], folder, set())
+        else:
+            argv = ["export", "--urdf", "h.urdf", "--mjcf", "h.xml"]
+            check_contract(argv, folder, {"h.xml"})
 
 
 # --------------------------------------------------------------------------- results files

@@ -261,6 +261,11 @@ BAD_INERTIAS = {
         'ixy="0.01" ixz="0" iyy="1.0625e-3"',
         ("link 'foot'", "negative"),
     ),
+    "masses out of scale": (
+        '<mass value="0.3"/>\n      <inertia ixx="2.28e-3"',
+        '<mass value="1e300"/>\n      <inertia ixx="2.28e-3"',
+        ("mass matrix", "condition number", "out of scale"),
+    ),
     "negative mass of a fixed link": (
         '<link name="heel">',
         '<link name="heel"><inertial><mass value="-1"/>'
@@ -287,7 +292,9 @@ def test_impossible_inertias_are_refused_naming_the_link(tmp_path: Path, case: s
         ["export", "--mjcf", "h.xml"],
     ],
 )
-@pytest.mark.parametrize("case", ["negative principal inertia", "all inertias zero"])
+@pytest.mark.parametrize(
+    "case", ["negative principal inertia", "all inertias zero", "masses out of scale"]
+)
 def test_commands_refuse_a_model_with_impossible_inertias(
     tmp_path: Path, monkeypatch, capsys, argv: list[str], case: str
 ) -> None:
@@ -297,6 +304,18 @@ def test_commands_refuse_a_model_with_impossible_inertias(
     code, err = run([*argv, "--urdf", "h.urdf"], capsys)
     assert_refused(code, err, "h.urdf", *words)
     assert files_in(tmp_path) == {"h.urdf"}
+
+
+def test_a_missing_frame_is_named_with_the_file_in_one_short_line(tmp_path, capsys) -> None:
+    path = tmp_path / "h.urdf"
+    path.write_text(
+        URDF.replace('<link name="heel">', '<link name="nan">').replace(
+            '<child link="heel"/>', '<child link="nan"/>'
+        ),
+        encoding="utf-8",
+    )
+    code, err = run(["info", "--urdf", str(path)], capsys)
+    assert_refused(code, err, str(path), "frame 'heel' not found", "heel_fixed")
 
 
 def test_a_massless_link_fixed_to_another_is_accepted(tmp_path: Path) -> None:
