@@ -15,13 +15,27 @@ from dataclasses import dataclass, field, fields
 from typing import Any, get_type_hints
 
 from hopperpin import seam
-from hopperpin.exceptions import ParameterError, did_you_mean, format_value, type_name
+from hopperpin.exceptions import (
+    ParameterError,
+    did_you_mean,
+    format_number,
+    format_value,
+    type_name,
+)
 
 #: Time-stepping schemes of :class:`SimParams` (declared in :mod:`hopperpin.seam`).
 INTEGRATORS: tuple[str, ...] = seam.INTEGRATORS
 
 #: Relative tolerance on ``SimParams.control_period`` being a whole multiple of ``dt``.
 CONTROL_PERIOD_RTOL = 1e-9
+
+#: The largest integer a field takes: a signed 64-bit integer's (what numpy and the compiled
+#: engine hold a count or a seed in).
+INT_MAX = 2**63 - 1
+
+#: The most physics steps a run may have: 2**53, the most a float counts exactly (at the
+#: default step, 28 000 years of simulated time).
+MAX_STEPS = 2**53
 
 
 def _param(
@@ -141,6 +155,8 @@ def _check_kind(obj: Any, name: str, kind: str, meta: Any, value: Any) -> Any:
     if kind == "int":
         if isinstance(value, bool) or not isinstance(value, int):
             raise _fail(obj, name, value, f"must be an integer{unit}, not {type_name(value)}")
+        if abs(value) > INT_MAX:
+            raise _fail(obj, name, value, "is beyond a 64-bit integer (at most 2**63 - 1)")
     else:
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             raise _fail(obj, name, value, f"must be a number{unit}, not {type_name(value)}")
@@ -202,6 +218,8 @@ class GroundProfile:
             raise _fail(self, "angle", self.angle, "must be within (-pi/2, pi/2) [rad]")
         try:
             steps = tuple((float(x), float(h)) for x, h in self.steps)
+        except OverflowError:
+            raise _fail(self, "steps", self.steps, "a step is too large for a float") from None
         except (TypeError, ValueError):
             raise _fail(
                 self, "steps", self.steps, "must be a list of [x, height] pairs [m]"
@@ -249,6 +267,8 @@ class Push:
         validate_fields(self)
         try:
             force = tuple(float(x) for x in self.force)
+        except OverflowError:
+            raise _fail(self, "force", self.force, "is too large for a float [N]") from None
         except (TypeError, ValueError):
             raise _fail(self, "force", self.force, "must be [f_x, f_z] [N]") from None
         if len(force) != 2 or not all(math.isfinite(x) for x in force):
@@ -460,6 +480,18 @@ class SimParams:
 
     def __post_init__(self) -> None:
         validate_fields(self)
+        steps = self.duration / self.dt
+        if not steps <= MAX_STEPS:  # also inf, from a dt near the smallest float
+            default = SimParams.__dataclass_fields__
+            by_dt = default["dt"].default / self.dt >= self.duration / default["duration"].default
+            name = "dt" if by_dt else "duration"
+            raise _fail(
+                self,
+                name,
+                getattr(self, name),
+                f"makes {format_number(steps, 4)} physics steps (duration / dt), more than "
+                f"the {format_number(MAX_STEPS, 4)} a run may take",
+            )
         period = self.control_period
         if period is not None:
             ratio = period / self.dt

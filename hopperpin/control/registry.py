@@ -226,7 +226,7 @@ def get_controller_kind(kind: str) -> ControllerKind:
     if isinstance(kind, str) and kind in known:
         return _KINDS[kind]
     reason = "is not a registered controller kind" + did_you_mean(
-        str(kind), known, listing="registered: " + ", ".join(known)
+        str(kind), known, what="registered"
     )
     raise ParameterError(
         f"controller_kind = {format_value(kind)}: {reason}",

@@ -82,13 +82,13 @@ class InitialState:
         out = []
         for i, x in enumerate(value):
             if isinstance(x, (bool, np.bool_)) or not isinstance(x, numbers.Real):
-                raise fail(f"{shape}; element {i} ({COORDINATE_NAMES[i]}) is {type_name(x)}")
+                raise fail(f"element {i} ({COORDINATE_NAMES[i]}) is {type_name(x)}, not a number")
             try:
                 xf = float(x)
             except OverflowError:
                 xf = math.inf
             if not math.isfinite(xf):
-                raise fail(f"{shape}; element {i} ({COORDINATE_NAMES[i]}) is not finite")
+                raise fail(f"element {i} ({COORDINATE_NAMES[i]}) is not finite")
             out.append(xf)
         return tuple(out)
 
@@ -236,9 +236,7 @@ def as_pushes(value: Any) -> tuple[Push, ...]:
             )
         for key in item:
             if key not in known:
-                reason = "unknown field of a push" + did_you_mean(
-                    str(key), known, listing="fields: " + ", ".join(known)
-                )
+                reason = "unknown field of a push" + did_you_mean(str(key), known, what="fields")
                 raise fail(f"{name}.{key}", item[key], reason)
         try:
             out.append(Push(**item))
@@ -270,15 +268,17 @@ def _unknown_field(name: str, table: Mapping[str, Any] | None = None) -> str:
     if dot and in_group:
         leaves = [n.partition(".")[2] for n in in_group]
         return f"unknown field of {group}" + did_you_mean(
-            name, in_group, listing="fields of " + group + ": " + ", ".join(leaves)
+            name, in_group, what=f"fields of {group}", shown=leaves
         )
     if in_group:
         return f"{name} is a group of fields, not one; give one of them, e.g. {in_group[0]}"
-    prefixes = [n.partition(".")[0] for n in known]
-    shown = dict.fromkeys(
-        n if prefixes.count(n.partition(".")[0]) == 1 else n.partition(".")[0] + ".*" for n in known
-    )
-    return "unknown field" + did_you_mean(name, known, listing="fields: " + ", ".join(shown))
+    hint = did_you_mean(name, known)
+    if hint:
+        return "unknown field" + hint
+    group_of = {n: n.partition(".")[0] for n in known}
+    counts = list(group_of.values())
+    groups = dict.fromkeys(f"{g}.*" if counts.count(g) > 1 else n for n, g in group_of.items())
+    return f"unknown field ({', '.join(groups)})"
 
 
 def _override_error(field: str, value: Any, reason: str, source: str | None) -> ParameterError:

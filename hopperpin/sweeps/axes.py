@@ -17,7 +17,15 @@ from typing import Any
 
 import numpy as np
 
-from hopperpin.exceptions import ConfigError, counted, did_you_mean, format_value, type_name
+from hopperpin.exceptions import (
+    ConfigError,
+    counted,
+    did_you_mean,
+    format_name,
+    format_value,
+    type_name,
+)
+from hopperpin.params import INT_MAX
 from hopperpin.run.scenarios import RunConfig
 
 __all__ = ["MAX_RUNS", "SCALES", "Axis"]
@@ -56,13 +64,26 @@ def _error(source: str, where: str | None, value: Any, reason: str) -> ConfigErr
     """``<file>: <where> = <value>: <reason>`` (or ``<file>: <reason>``), as config.py says it."""
     if where is None:
         return ConfigError(f"{source}: {reason}", path=source, reason=reason)
-    message = f"{source}: {where} = {format_value(value)}: {reason}"
+    message = f"{source}: {format_name(where, 60)} = {format_value(value)}: {reason}"
     field = where.rpartition("] ")[2]
     return ConfigError(message, path=source, field=field, value=value, reason=reason)
 
 
 def _is_number(value: Any) -> bool:
     return isinstance(value, (int, float)) and not isinstance(value, bool)
+
+
+def _is_finite(value: Any) -> bool:
+    """A number (not a boolean) that is a finite float (an integer of 400 digits is not)."""
+    try:
+        return _is_number(value) and math.isfinite(value)
+    except OverflowError:
+        return False
+
+
+def _is_count(value: Any, lowest: int) -> bool:
+    """An integer (not a boolean) from ``lowest`` to a 64-bit integer's largest."""
+    return isinstance(value, int) and not isinstance(value, bool) and lowest <= value <= INT_MAX
 
 
 # --------------------------------------------------------------------------- the kinds
@@ -108,8 +129,7 @@ def _grid_axis(source: str, field: str, value: Any) -> Axis:
                 source,
                 f"{where}.{key}",
                 value[key],
-                "unknown key of a range"
-                + did_you_mean(str(key), _RANGE_KEYS, listing="keys: " + ", ".join(_RANGE_KEYS)),
+                "unknown key of a range" + did_you_mean(str(key), _RANGE_KEYS, what="keys"),
             )
     for key in ("start", "stop", "num"):
         if key not in value:
@@ -119,9 +139,9 @@ def _grid_axis(source: str, field: str, value: Any) -> Axis:
     start, stop, num = value["start"], value["stop"], value["num"]
     scale = value.get("scale", "linear")
     for key, x in (("start", start), ("stop", stop)):
-        if not _is_number(x) or not math.isfinite(x):
+        if not _is_finite(x):
             raise _error(source, f"{where}.{key}", x, "must be a finite number")
-    if isinstance(num, bool) or not isinstance(num, int) or num < 1:
+    if not _is_count(num, 1):
         raise _error(source, f"{where}.num", num, "must be an integer >= 1")
     _check_count(source, num, f"{where}.num asks for")
     if scale not in SCALES:
@@ -161,8 +181,7 @@ def _random_bounds(
                 source,
                 f"{where}.{key}",
                 value[key],
-                "unknown key of a random field"
-                + did_you_mean(str(key), _RANDOM_KEYS, listing="keys: " + ", ".join(_RANDOM_KEYS)),
+                "unknown key of a random field" + did_you_mean(str(key), _RANDOM_KEYS, what="keys"),
             )
     for key in ("low", "high"):
         if key not in value:
@@ -170,7 +189,7 @@ def _random_bounds(
                 source, where, value, f"random samples need low and high; {key} is missing"
             )
         x = value[key]
-        if not _is_number(x) or not math.isfinite(x):
+        if not _is_finite(x):
             raise _error(source, f"{where}.{key}", x, "must be a finite number")
     low, high = float(value["low"]), float(value["high"])
     scale = value.get("scale", "linear")
@@ -241,7 +260,11 @@ def _mode_axes(
             raise _error(
                 source, None, None, "random samples need a seed: add seed = <an integer >= 0>"
             )
-        if isinstance(samples, bool) or not isinstance(samples, int) or samples < 1:
+        if samples is None:
+            raise _error(
+                source, None, None, "[random] needs samples = N, the number of runs to draw"
+            )
+        if not _is_count(samples, 1):
             raise _error(source, "[random] samples", samples, "must be an integer >= 1")
         _check_count(source, samples, "[random] samples asks for")
         bounds = [_random_bounds(source, f, v, base_cfg) for f, v in swept.items()]

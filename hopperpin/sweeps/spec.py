@@ -55,7 +55,6 @@ from __future__ import annotations
 
 import hashlib
 import json
-import math
 import os
 import warnings
 from collections.abc import Mapping
@@ -63,11 +62,17 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from hopperpin.exceptions import ParameterError, StiffnessWarning, did_you_mean, type_name
+from hopperpin.exceptions import (
+    ConfigError,
+    ParameterError,
+    StiffnessWarning,
+    did_you_mean,
+    type_name,
+)
 from hopperpin.run.config import load_config, read_toml
 from hopperpin.run.fields import array_field
 from hopperpin.run.scenarios import RunConfig, get_scenario
-from hopperpin.sweeps.axes import Axis, _error, _is_number, _mode_axes
+from hopperpin.sweeps.axes import Axis, _error, _is_count, _is_finite, _mode_axes
 
 # Axis, with the axis kinds, is the spec's too: the type of SweepSpec.axes.
 __all__ = ["MODES", "Axis", "SweepSpec", "load_sweep_spec", "sweep_spec_from_dict"]
@@ -219,20 +224,19 @@ def sweep_spec_from_dict(
         raise _error(source, None, None, f"a sweep spec is a table, not {type_name(doc)}")
     for key in doc:
         if key not in _TOP_KEYS:
-            listing = "known: " + ", ".join(_TOP_KEYS)
             raise _error(
                 source,
                 str(key),
                 doc[key],
-                "unknown top-level key" + did_you_mean(str(key), _TOP_KEYS, listing=listing),
+                "unknown top-level key" + did_you_mean(str(key), _TOP_KEYS, what="known"),
             )
     name = doc.get("name", "sweep")
     if not isinstance(name, str) or not name:
         raise _error(source, "name", name, "must be a non-empty string")
     settings = _settings(source, doc)
     seed = doc.get("seed")
-    if seed is not None and (isinstance(seed, bool) or not isinstance(seed, int) or seed < 0):
-        raise _error(source, "seed", seed, "must be an integer >= 0")
+    if seed is not None and not _is_count(seed, 0):
+        raise _error(source, "seed", seed, "must be an integer >= 0, at most 2**63 - 1")
     base_cfg = _base(source, doc, folder, base)
     fixed = _fields(source, "set", doc.get("set", {}), base_cfg)
     base_cfg = _apply(base_cfg, fixed, source)
@@ -291,10 +295,10 @@ def sweep_spec_from_dict(
 def _settings(source: str, doc: Mapping[str, Any]) -> dict[str, Any]:
     out = {key: doc.get(key, default) for key, default in _SETTINGS.items()}
     n = out["last_hops"]
-    if isinstance(n, bool) or not isinstance(n, int) or n < 1:
-        raise _error(source, "last_hops", n, "must be an integer >= 1")
+    if not _is_count(n, 1):
+        raise _error(source, "last_hops", n, "must be an integer >= 1, at most 2**63 - 1")
     tol = out["speed_tolerance"]
-    if not _is_number(tol) or not math.isfinite(tol) or tol <= 0:
+    if not _is_finite(tol) or tol <= 0:
         raise _error(source, "speed_tolerance", tol, "must be a number > 0 [m/s]")
     out["speed_tolerance"] = float(tol)
     if not isinstance(out["multipliers"], bool):
@@ -312,7 +316,7 @@ def _base(source: str, doc: Mapping[str, Any], folder: Any, base: RunConfig | No
         p = Path(path).expanduser()
         if not p.is_absolute():
             p = Path(folder or ".").resolve() / p
-        if not p.is_file():
+        if not p.exists():
             raise _error(source, "config", path, f"no such configuration file ({p})")
         return load_config(p)
     if "scenario" in doc or base is None:
@@ -346,6 +350,15 @@ def _fields(source: str, table_name: str, table: Any, base: RunConfig) -> dict[s
     def walk(prefix: str, value: Any) -> None:
         # An element of an array field (``pushes[0].force[0]``) is a field too.
         if prefix in names or "[" in prefix or not isinstance(value, Mapping):
+            if prefix in out:  # once dotted (a table) and once quoted, say
+                reason = "is given twice (as a dotted and as a quoted key?): give it once"
+                raise ConfigError(
+                    f"{source}: [{table_name}] {prefix} {reason}",
+                    path=source,
+                    field=prefix,
+                    value=value,
+                    reason=reason,
+                )
             out[prefix] = value
             return
         for key, item in value.items():

@@ -52,7 +52,7 @@ import numpy as np
 from hopperpin.analysis.metrics import hop_metrics
 from hopperpin.engine.results import SimResult
 from hopperpin.exceptions import HopperpinError, ParameterError
-from hopperpin.files import atomic_write
+from hopperpin.files import atomic_write, check_regular, read_regular
 from hopperpin.run.scenarios import RunConfig
 
 __all__ = [
@@ -376,7 +376,7 @@ class Journal:
         return json.dumps(head, sort_keys=True) + "\n"
 
     def _open(self) -> None:
-        raw = self.path.read_bytes() if self.path.exists() else b""
+        raw = read_regular(self.path) if check_regular(self.path) else b""
         end = raw.rfind(b"\n") + 1  # what follows the last newline is half-written
         lines = raw[:end].decode("utf-8", errors="replace").splitlines()
         self.path.parent.mkdir(parents=True, exist_ok=True)
