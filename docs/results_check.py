@@ -48,7 +48,7 @@ from hopperpin import get_scenario
 from hopperpin.analysis.metrics import HopMetrics, hop_metrics
 from hopperpin.engine.results import SimResult
 
-#: tests/test_control.py's bound on |beta| at touchdown [rad].
+#: tests/control/test_control.py's bound on |beta| at touchdown [rad].
 BETA_TEST_BOUND = 0.005
 #: Stances listed one by one where eq. (22) leaves the foot; the rest are summarised.
 MAX_LISTED = 8

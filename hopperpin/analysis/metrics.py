@@ -5,7 +5,7 @@ A hop cycle runs from one touchdown to the next, as the controller's phase marks
 logging rate (:mod:`hopperpin.engine.hops`, where each figure is defined, and ``SimResult.hops``);
 :func:`hop_metrics` reads that record. :func:`hops_from_samples` computes the same
 figures again from the logged samples alone, independently: at ``log_every = 1`` it
-agrees with the record to rounding (tests/test_hops.py), at coarser logging it sees only
+agrees with the record to rounding (tests/engine/test_hops.py), at coarser logging it sees only
 the samples, and says so.
 """
 

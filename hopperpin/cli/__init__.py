@@ -996,7 +996,7 @@ def cmd_animate(args: argparse.Namespace) -> int:
 #: Memory per frame of a replay [bytes], for the live replay's frame schedule (48 measured) and
 #: the HTML export's recorded animation (13-16 kB measured with tracemalloc at 400-1600 fps
 #: on the drop scenario, 19 kB on a pushed run, whose push arrow adds three animated
-#: nodes), with a margin; tests/test_cli.py holds them above the measurement.
+#: nodes), with a margin; tests/cli/test_cli.py holds them above the measurement.
 LIVE_FRAME_BYTES = 64
 HTML_FRAME_BYTES = 24_000
 

@@ -18,8 +18,8 @@ channels (``contact_impulse``, ``actuator_work``, ``contact_work``, ``push_work`
 over every physics step, logged or not. Hence, with ``log_every = 1``,
 ``contact_impulse[k] = sum_{j<=k} dt * contact_force[j]``, and the robot's linear
 momentum change over any span equals the logged contact and push impulses plus
-``m g`` times the span, up to the scheme's error (tests/test_sim.py,
-tests/test_terrain.py).
+``m g`` times the span, up to the scheme's error (tests/engine/test_sim.py,
+tests/world/test_terrain.py).
 """
 
 from __future__ import annotations
@@ -167,7 +167,7 @@ def _read_archive(src: Path, handle: BinaryIO) -> dict[str, np.ndarray]:
 #: flight); every other float channel is finite in every sample a run records.
 _MAY_BE_NAN = ("zmp_cop", "zmp_point_mass")
 #: Integer codes, by channel: how many values each takes, from 0 (``Phase``,
-#: ``ContactMode``; tests/test_hostile.py holds them to the enums).
+#: ``ContactMode``; tests/cli/test_hostile.py holds them to the enums).
 CODES = {"phase": 3, "contact_mode": 3}
 
 

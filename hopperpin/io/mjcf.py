@@ -31,7 +31,7 @@ it to a file, as ``hopperpin export --mjcf FILE`` does:
   key").
 
 Its mass matrix and bias forces equal Pinocchio's to rounding
-(``tests/test_mjcf.py``).
+(``tests/io/test_mjcf.py``).
 
 Ground. A flat profile is MuJoCo's plane at z = 0. Any other profile
 (:func:`hopperpin.world.terrain.polyline`) becomes the solid under its polyline, as
@@ -78,7 +78,7 @@ Agreement to expect: static penetration and settling height within about 1 %
 (the ``d a_0`` term and the foot's small sphere radius), touchdown transients
 close, but no exact trajectory match (no ground memory, creep instead of a
 stick spring); ``benchmarks/mujoco_peer.py`` runs it and
-``tests/test_mujoco_peer.py`` checks these.
+``tests/io/test_mujoco_peer.py`` checks these.
 """
 
 from __future__ import annotations

@@ -52,7 +52,7 @@ def _explained(exc: Exception, **vectors: object) -> Exception:
 
 # In pin 4.x, crba, nonLinearEffects, computeGeneralizedGravity and aba return new
 # arrays that own their data (crba's already symmetrised), so no copy is needed;
-# tests/test_dynamics.py guards this.
+# tests/robot/test_dynamics.py guards this.
 
 
 def mass_matrix(hopper: HopperModel, data: pin.Data, q: np.ndarray) -> np.ndarray:

@@ -23,7 +23,7 @@ from hopperpin.envs.hop import PARAMETER_RANGES  # noqa: E402
 from hopperpin.envs.joint import INFO_KEYS  # noqa: E402
 from hopperpin.envs.render import VIEW_GROUND, FrameRenderer  # noqa: E402
 
-ROOT = Path(__file__).resolve().parents[1]
+ROOT = Path(__file__).resolve().parents[2]
 
 
 @pytest.fixture(scope="module")

@@ -426,7 +426,7 @@ def test_export_refuses_pushes_unless_told(tmp_path: Path, capsys) -> None:
     assert err.count("\n") == 1 and len(err) < 200
     assert "--scenario push: its 3 pushes are not exportable" in err and "--without-pushes" in err
     assert not path.exists()
-    config = Path(__file__).parents[1] / "configs" / "push.toml"
+    config = Path(__file__).parents[2] / "configs" / "push.toml"
     assert cli.main(["export", "--mjcf", str(path), "--config", str(config)]) == 2
     assert f"--config {config}: its 3 pushes" in capsys.readouterr().err
     assert not path.exists()

@@ -35,7 +35,7 @@ def test_explicit_diverges_where_implicit_settles_to_the_static_state(hopper, dt
     explicit = _drop(hopper, dt, "semi_implicit_euler", duration=0.5)
     assert explicit.status == "diverged"
     # The robot rocks on the ground springs in a lightly damped mode (damping ratio
-    # about 0.04, tests/test_sim.py); 12 s lets it settle.
+    # about 0.04, tests/engine/test_sim.py); 12 s lets it settle.
     run = _drop(hopper, dt, IMPLICIT, duration=12.0)
     assert run.status == "completed", run.message
     # Closed form at rest: the ground carries the weight, with no net friction.

@@ -1,13 +1,13 @@
 """The spring-mass runner's band of self-stable angles of attack, and independent checks.
 
-Functions for ``tests/test_stability.py`` that apply :mod:`hopperpin.analysis.stability` to
+Functions for ``tests/analysis/test_stability.py`` that apply :mod:`hopperpin.analysis.stability` to
 the apex map of :mod:`slip_reference`, plus two estimates of the multiplier that
 do not use it (a tight-tolerance Richardson difference and the decay of a small
 perturbation over many strides) and a test for the existence of a fixed point
 that does not use Newton. Run as a script, it prints the validation figures of
 ``docs/stability.md``::
 
-    .venv/bin/python tests/slip_bands.py
+    .venv/bin/python -m tests.oracles.slip_bands
 """
 
 from __future__ import annotations
@@ -18,10 +18,10 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import brentq, minimize_scalar
-from slip_reference import SpringMassRunner, reference_energy
 
 from hopperpin.analysis.fixed_point import FixedPointResult, find_fixed_point
 from hopperpin.analysis.floquet import FloquetResult, floquet_multipliers
+from tests.oracles.slip_reference import SpringMassRunner, reference_energy
 
 #: Tolerance on |F(y) - y| [m] for the fixed point; the map at the runner's
 #: default rtol = 1e-10 is smooth to about 1e-15 m, far below it.

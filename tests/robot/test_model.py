@@ -11,12 +11,12 @@ import xml.etree.ElementTree as ET
 from collections.abc import Callable
 from pathlib import Path
 
-import lagrangian_reference as lr
 import numpy as np
 import pinocchio as pin
 import pytest
 
 import hopperpin
+import tests.oracles.lagrangian_reference as lr
 from hopperpin import COORDINATE_NAMES, HopperModel, default_urdf_path, load_model
 from hopperpin.robot import dynamics as dyn
 

@@ -13,12 +13,12 @@ from __future__ import annotations
 
 from collections.abc import Callable
 
-import lagrangian_reference as lr
 import numpy as np
 import pinocchio as pin
 import pytest
 from scipy.integrate import solve_ivp
 
+import tests.oracles.lagrangian_reference as lr
 from hopperpin import HopperModel
 from hopperpin.exceptions import ParameterError
 from hopperpin.robot import dynamics as dyn

@@ -18,7 +18,6 @@ from dataclasses import replace
 import numpy as np
 import pinocchio as pin
 import pytest
-from test_engine import assert_identical
 
 from hopperpin import ConfigError, HopperModel, ParameterError
 from hopperpin.control.passive import JointHold, ZeroTorque
@@ -29,6 +28,7 @@ from hopperpin.robot.chain import Chain
 from hopperpin.run.config import dump_config, load_config
 from hopperpin.run.scenarios import RunConfig, get_scenario
 from hopperpin.world.terrain import Terrain, polyline
+from tests.oracles.twins import assert_identical
 
 SLOPE = {"ground.profile.kind": "slope", "ground.profile.angle": 0.03, "ground.profile.start": 0.5}
 STEPS = {"ground.profile.kind": "steps", "ground.profile.steps": [[0.9, 0.03], [2.0, -0.01]]}

@@ -34,7 +34,7 @@ of its Figs. 3, 4 and 6):
 
 The numerical edges of the stable region in the paper's figures were not
 available to us, so the edges below are our own measurement (printed by
-``python tests/slip_bands.py``, recorded in ``docs/stability.md``), checked
+``python -m tests.oracles.slip_bands``, recorded in ``docs/stability.md``), checked
 against the statements above and, independently of Newton, by the sign of
 min F(y) - y (the fold at the flat edge) and by the decay of perturbations (the
 flip at the steep edge). Measured at 5 m/s: 15 kN/m: 62.68-65.37 deg; 20 kN/m:
@@ -51,15 +51,6 @@ import math
 import numpy as np
 import pytest
 from scipy.special import lambertw
-from slip_bands import (
-    analyse,
-    band_edge,
-    decay_multiplier,
-    richardson_multiplier,
-    runner_at,
-    smallest_residual,
-)
-from slip_reference import SpringMassRunner, reference_energy
 
 from hopperpin.analysis.difference import difference_step
 from hopperpin.analysis.fixed_point import FIXED_POINT_STATUSES, find_fixed_point
@@ -70,6 +61,15 @@ from hopperpin.analysis.floquet import (
     multiplier_noise,
 )
 from hopperpin.exceptions import ParameterError
+from tests.oracles.slip_bands import (
+    analyse,
+    band_edge,
+    decay_multiplier,
+    richardson_multiplier,
+    runner_at,
+    smallest_residual,
+)
+from tests.oracles.slip_reference import SpringMassRunner, reference_energy
 
 EPS = np.finfo(float).eps
 

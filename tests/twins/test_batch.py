@@ -13,7 +13,6 @@ from dataclasses import replace
 
 import numpy as np
 import pytest
-from test_engine import NaNAfter, assert_identical
 
 from hopperpin import HopperModel, ParameterError
 from hopperpin.control.hopping import HoppingController
@@ -24,6 +23,7 @@ from hopperpin.engine.results import CHANNELS, SimResult
 from hopperpin.engine.sim import Simulator
 from hopperpin.params import GroundParams, SimParams
 from hopperpin.run.scenarios import get_scenario
+from tests.oracles.twins import NaNAfter, assert_identical
 
 SPEEDS = (1.0, 0.0, 0.5, 1.5)
 NORMAL_STIFFNESS = (5.0e4, 3.0e4, 8.0e4, 5.0e4)

@@ -5,7 +5,7 @@ state no run records, robot models with impossible inertias, step counts and int
 overflow, paths that are not regular files (a FIFO, a device, a folder), long file names,
 unwritable folders, ambiguous sweep specs and messages too long to read. Every refusal is
 one line under :data:`LIMIT` characters that names the file or option, the field and the
-value, and nothing is written. The property-based fuzzer is tests/test_fuzz_cli.py.
+value, and nothing is written. The property-based fuzzer is tests/cli/test_fuzz_cli.py.
 """
 
 from __future__ import annotations

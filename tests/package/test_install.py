@@ -13,7 +13,7 @@ else:  # pragma: no cover - Python 3.10
 
 from hopperpin.exceptions import MissingOptionalDependency
 
-PYPROJECT = Path(__file__).resolve().parent.parent / "pyproject.toml"
+PYPROJECT = Path(__file__).resolve().parents[2] / "pyproject.toml"
 
 
 def _names(requirements: list[str]) -> set[str]:

@@ -18,7 +18,7 @@ from hopperpin.run.fields import InitialState
 from hopperpin.run.scenarios import SCENARIOS, RunConfig, get_scenario
 from hopperpin.run.step_size import check_step_size, step_size_warning
 
-CONFIGS = Path(__file__).resolve().parent.parent / "configs"
+CONFIGS = Path(__file__).resolve().parents[2] / "configs"
 
 REGENERATE = (
     'regenerate it with: python -c "from hopperpin.run.config import dump_config; '

@@ -731,7 +731,7 @@ def test_cli_without_dask_says_how_to_install_it(
 
 
 def test_shipped_sweep_spec_is_valid() -> None:
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     for path in sorted((root / "configs" / "sweeps").glob("*.toml")):
         spec = load_sweep_spec(path)
         assert len(spec) > 1 and spec.name == path.stem
@@ -741,7 +741,7 @@ def test_the_specs_in_the_docs_are_valid(tmp_path: Path) -> None:
     """docs/sweeps.md's TOML examples load as they stand (the random one's seed at the top)."""
     import re
 
-    root = Path(__file__).resolve().parent.parent
+    root = Path(__file__).resolve().parents[2]
     blocks = re.findall(r"```toml\n(.*?)```", (root / "docs" / "sweeps.md").read_text(), re.S)
     assert len(blocks) >= 2
     modes = []

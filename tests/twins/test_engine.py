@@ -22,20 +22,7 @@ from hopperpin.engine.results import SimResult
 from hopperpin.engine.sim import Simulator
 from hopperpin.params import GroundParams, SimParams
 from hopperpin.run.scenarios import get_scenario
-
-
-def assert_identical(a: SimResult, b: SimResult) -> None:
-    """Every channel, the events, the status and the message equal bit for bit."""
-    assert a.status == b.status, (a.message, b.message)
-    assert a.message == b.message
-    assert a.record.steps == b.record.steps
-    np.testing.assert_array_equal(a.events, b.events)
-    assert set(a.arrays) == set(b.arrays)
-    for name in a.arrays:
-        x, y = a.arrays[name], b.arrays[name]
-        assert x.shape == y.shape, name
-        # NaN where the ZMP is undefined, in the same places.
-        assert np.array_equal(x, y, equal_nan=True), f"{name} differs"
+from tests.oracles.twins import NaNAfter, assert_identical
 
 
 def both_engines(hopper: HopperModel, cfg, **sim_changes) -> tuple[SimResult, SimResult]:
@@ -115,16 +102,6 @@ def test_python_controller_identical(hopper: HopperModel) -> None:
     assert set(runs[0].phase.tolist()) == {0, 1}
     np.testing.assert_array_equal(runs[0].spring_stiffness[-1], 10.0 * runs[0].t[-2])
     assert_identical(*runs)
-
-
-class NaNAfter(JointHold):
-    def __init__(self, after: float) -> None:
-        super().__init__(kp=600.0, kd=4.0)
-        self.after = after
-
-    def compute(self, t: float, q: np.ndarray, v: np.ndarray) -> np.ndarray:
-        tau = super().compute(t, q, v)
-        return tau * math.nan if t >= self.after else tau
 
 
 @pytest.mark.parametrize(
