@@ -29,11 +29,11 @@ INTEGRATORS: tuple[str, ...] = seam.INTEGRATORS
 #: Relative tolerance on ``SimParams.control_period`` being a whole multiple of ``dt``.
 CONTROL_PERIOD_RTOL = 1e-9
 
-#: The largest integer a field takes: a signed 64-bit integer's (what numpy and the compiled
+#: The largest integer a field takes, a signed 64-bit integer's (what numpy and the compiled
 #: engine hold a count or a seed in).
 INT_MAX = 2**63 - 1
 
-#: The most physics steps a run may have: 2**53, the most a float counts exactly (at the
+#: The most physics steps a run may have, 2**53, the most a float counts exactly (at the
 #: default step, 28 000 years of simulated time).
 MAX_STEPS = 2**53
 

@@ -22,7 +22,7 @@ from hopperpin.exceptions import ParameterError
 from hopperpin.params import ControllerParams, FlightPlan, GroundParams, Push, SimParams
 from hopperpin.robot.model import HopperModel
 
-#: The engines by name: the compiled one (the default everywhere) and the readable one.
+#: The engines by name, the compiled one (the default everywhere) and the readable one.
 ENGINES = ("compiled", "reference")
 
 #: How a hopper that goes on stands (:meth:`ReferenceBatch.advance`).
@@ -89,7 +89,8 @@ class ReferenceBatch:
         return self._at(index).step()
 
     def snapshot(self, index: int) -> dict[str, Any]:
-        """The state of one hopper (see :meth:`ReferenceHopper.snapshot`)."""
+        """The state of one hopper
+        (see :meth:`~hopperpin.engine.reference.ReferenceHopper.snapshot`)."""
         return self._at(index).snapshot()
 
     def run(
@@ -102,7 +103,8 @@ class ReferenceBatch:
         finish: bool = True,
     ) -> list[tuple[Stop, int, list[tuple[float, int, int]]]]:
         """Run every hopper not yet stopped, one after the other (``num_threads`` is
-        accepted for the compiled engine's signature); see :meth:`CompiledBatch.run`."""
+        accepted for the compiled engine's signature); see
+        :meth:`~hopperpin.engine.compiled.CompiledBatch.run`."""
         n = len(self)
         for i, h in enumerate(self.hoppers):
             if h.stop is None:
@@ -137,7 +139,8 @@ class ReferenceBatch:
         return list(self._at(index).apexes)
 
     def set_state(self, index: int, state: HopperState) -> None:
-        """Continue hopper ``index`` from ``state`` (see :meth:`ReferenceHopper.set_state`)."""
+        """Continue hopper ``index`` from ``state``
+        (see :meth:`~hopperpin.engine.reference.ReferenceHopper.set_state`)."""
         self._at(index).set_state(state)
 
     def memory(self, index: int) -> dict[str, float]:
@@ -157,7 +160,8 @@ class ReferenceBatch:
             h.stop = None
 
     def read_states(self) -> dict[str, np.ndarray]:
-        """Every hopper's state at once (see :meth:`CompiledBatch.read_states`)."""
+        """Every hopper's state at once
+        (see :meth:`~hopperpin.engine.compiled.CompiledBatch.read_states`)."""
         n = len(self)
         out = {
             "q": np.empty((n, 6)),

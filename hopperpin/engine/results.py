@@ -166,7 +166,7 @@ def _read_archive(src: Path, handle: BinaryIO) -> dict[str, np.ndarray]:
 #: Channels that may hold NaN (a centre of pressure with no load, the point-mass ZMP in
 #: flight); every other float channel is finite in every sample a run records.
 _MAY_BE_NAN = ("zmp_cop", "zmp_point_mass")
-#: Integer codes, by channel: how many values each takes, from 0 (``Phase``,
+#: How many values each integer-coded channel takes, from 0 (``Phase``,
 #: ``ContactMode``; tests/cli/test_hostile.py holds them to the enums).
 CODES = {"phase": 3, "contact_mode": 3}
 

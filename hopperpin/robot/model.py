@@ -342,7 +342,7 @@ def _check_inertias(model: pin.Model, tree: ElementTree.ElementTree, path: Path)
             raise ModelError(f"{path}: link {link!r} (after joint {joint!r}): {problem}")
 
 
-#: The largest condition number of the mass matrix accepted: beyond it a solve with the
+#: The largest condition number of the mass matrix accepted; beyond it a solve with the
 #: matrix keeps fewer than 4 of a double's 16 digits (the shipped model's is 3.4e4).
 MAX_CONDITION = 1e12
 

@@ -3,7 +3,7 @@
 Every field of a :class:`~hopperpin.run.scenarios.RunConfig` has a dotted name
 (``sim.duration``, ``ground.profile.angle``, ``controller.desired_speed``,
 ``initial.q[1]``, ``pushes[0].force[0]``, ...). This module holds the table from the names
-to the parameter objects (:func:`field_table`, whose ``controller.*`` fields are those of
+to the parameter objects (whose ``controller.*`` fields are those of
 the selected controller kind's parameters), the element paths into array fields, the
 reasons a name is not a field (with the closest one), and the two value types that are
 not parameter dataclasses of :mod:`hopperpin.params`: :class:`InitialState` and the list

@@ -278,8 +278,8 @@ class RunConfig:
         fields keep their values; in particular ``sim.control_period`` stays in
         seconds when ``sim.dt`` changes, so a ``dt`` it is not a whole multiple
         of is refused. A ``model.path`` is loaded to check it. When the step,
-        the integrator, the ground or the model changes, :func:`check_step_size`
-        runs on the result.
+        the integrator, the ground or the model changes,
+        :func:`~hopperpin.run.step_size.check_step_size` runs on the result.
 
         An element of an array field is set by its index (see :meth:`value_of`):
         ``{"pushes[0].force[0]": 80.0, "ground.profile.steps[0][1]": 0.05}``; the
@@ -303,7 +303,7 @@ class RunConfig:
 
         Warns:
             StiffnessWarning: The new step is too large for the ground on the
-                foot's mass (see :func:`check_step_size`).
+                foot's mass (see :func:`~hopperpin.run.step_size.check_step_size`).
         """
         if not isinstance(overrides, Mapping):
             raise TypeError(f"overrides must be a mapping of dotted names, not {overrides!r}")
