@@ -266,7 +266,7 @@ def _check_structure(model: pin.Model, path: Path) -> None:
                 f"{path}: joint {name!r} must be unrotated and in the x-z plane, has origin "
                 f"xyz={placement.translation.tolist()} and a rotation"
             )
-        if name in (*BASE_JOINTS, "ankle") and np.linalg.norm(placement.translation) > 1e-12:
+        if name in (*BASE_JOINTS, "ankle") and np.abs(placement.translation).max() > 1e-12:
             raise ModelError(
                 f"{path}: joint {name!r} must be at the origin of its parent "
                 "(the ankle is the foot frame's origin, eq. (6))"

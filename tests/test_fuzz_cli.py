@@ -33,18 +33,20 @@ from pathlib import Path
 from typing import Any
 
 import numpy as np
-from hypothesis import HealthCheck, example, given, settings
+from hypothesis import HealthCheck, event, example, given, settings
 from hypothesis import strategies as st
+from hypothesis.control import currently_in_test_context
 
 from hopperpin import cli
 from hopperpin.exceptions import StiffnessWarning
+from hopperpin.model import default_urdf_path
 from hopperpin.results import CHANNELS
 from hopperpin.scenarios import SCENARIOS, RunConfig, get_scenario
 
 #: The longest error line accepted [characters], "hopperpin: error: " included.
 LIMIT = 200
 #: Examples per test (the plot test draws figures, 3-4 s each: fewer).
-EXAMPLES = {"config": 150, "set": 200, "sweep": 100, "urdf": 100, "results": 150, "plot": 12}
+EXAMPLES = {"config": 300, "set": 400, "sweep": 200, "urdf": 200, "results": 300, "plot": 12}
 #: ``HOPPERPIN_FUZZ_SCALE=10`` runs ten times as many examples, and ``HOPPERPIN_FUZZ_RANDOM=1``
 #: new ones on every run (or those of ``pytest --hypothesis-seed=N``): a longer hunt, by hand.
 SCALE = float(os.environ.get("HOPPERPIN_FUZZ_SCALE", "1"))
@@ -101,6 +103,8 @@ def check_contract(argv: list[str], folder: Path, outputs: set[str]) -> int:
         warnings.simplefilter("always")
         code = cli.main(argv)
     lines = err.getvalue().splitlines()
+    if currently_in_test_context():  # the share of each: pytest --hypothesis-show-statistics
+        event(f"exit {code}")
     assert code in (0, 1, 2), (code, lines)
     assert "Traceback" not in err.getvalue()
     said = [line for line in lines if not line.startswith("hopperpin: warning: ")]
@@ -174,6 +178,28 @@ def value_for(field: str) -> st.SearchStrategy[Any]:
 
 fields_and_values = field_names.flatmap(lambda f: st.tuples(st.just(f), value_for(f)))
 
+PAPER = get_scenario("paper")
+#: Numeric fields that take any value near their own (a run of them completes or falls).
+NUDGEABLE = [
+    f
+    for f in FIELDS
+    if f not in GUARDED
+    and isinstance(PAPER.value_of(f), (int, float))
+    and not isinstance(PAPER.value_of(f), bool)
+]
+
+
+def nudged(field: str) -> st.SearchStrategy[Any]:
+    """The paper's value of ``field`` scaled by 0.5 to 2 (an integer stays one)."""
+    value = PAPER.value_of(field)
+    scales = st.sampled_from([0.5, 0.9, 1.0, 1.1, 2.0])
+    if isinstance(value, int):
+        return scales.map(lambda k: max(0, round(value * k)))
+    return scales.map(lambda k: value * k)
+
+
+plausible = st.sampled_from(NUDGEABLE).flatmap(lambda f: st.tuples(st.just(f), nudged(f)))
+
 
 # --------------------------------------------------------------------------- TOML
 def toml_value(value: Any) -> str:
@@ -189,23 +215,39 @@ def toml_value(value: Any) -> str:
             return "nan"
         return ("inf" if value > 0 else "-inf") if math.isinf(value) else repr(value)
     if isinstance(value, str):
-        return json.dumps(value)
+        return toml_string(value)
     if isinstance(value, (list, tuple)):
         return "[" + ", ".join(toml_value(v) for v in value) + "]"
     items = [(k, v) for k, v in value.items() if v is not None]  # None: the key left out
     return "{" + ", ".join(f"{toml_key(k)} = {toml_value(v)}" for k, v in items) + "}"
 
 
+def toml_string(text: str) -> str:
+    """A TOML basic string: quotes, backslashes and control characters escaped, the rest as
+    is (a lone surrogate, which UTF-8 cannot hold, as ``?``)."""
+    out = []
+    for ch in text:
+        if ch in '"\\':
+            out.append("\\" + ch)
+        elif ord(ch) < 0x20 or ord(ch) == 0x7F:
+            out.append(f"\\u{ord(ch):04x}")
+        elif 0xD800 <= ord(ch) <= 0xDFFF:
+            out.append("?")
+        else:
+            out.append(ch)
+    return '"' + "".join(out) + '"'
+
+
 def toml_key(key: str, dotted: bool = False) -> str:
     """A key, bare if it can be (dotted: a dotted key), else quoted."""
     bare = re.fullmatch(r"[A-Za-z0-9_-]+(\.[A-Za-z0-9_-]+)*" if dotted else r"[A-Za-z0-9_-]+", key)
-    return key if bare else json.dumps(key)
+    return key if bare else toml_string(key)
 
 
 def toml_table(pairs: list[tuple[str, Any, bool]]) -> str:
     """``key = value`` lines; each key dotted (bare) or quoted as its flag says."""
     return "".join(
-        f"{toml_key(k, dotted) if dotted else json.dumps(k)} = {toml_value(v)}\n"
+        f"{toml_key(k, dotted) if dotted else toml_string(k)} = {toml_value(v)}\n"
         for k, v, dotted in pairs
     )
 
@@ -216,7 +258,7 @@ def configuration_files(draw: st.DrawFn) -> bytes:
     """A configuration file: a base scenario and fields by table, or damaged bytes."""
     top = {"scenario": draw(st.sampled_from([*SCENARIOS, "paper", "bogus", 3]))}
     tables: dict[str, dict[str, Any]] = {"sim": {"duration": 0.01}}
-    for field, value in draw(st.lists(fields_and_values, max_size=6)):
+    for field, value in draw(st.lists(st.one_of(fields_and_values, plausible), max_size=6)):
         table, dot, key = field.partition(".")
         if dot and "[" not in field:
             tables.setdefault(table, {})[key] = value
@@ -271,6 +313,7 @@ set_values = st.one_of(
 )
 set_strings = st.one_of(
     st.tuples(field_names, set_values).map(lambda fv: f"{fv[0]}={fv[1]}"),
+    plausible.map(lambda fv: f"{fv[0]}={toml_value(fv[1])}"),
     st.text(max_size=16),
 )
 
@@ -317,9 +360,36 @@ def swept_value(mode: str, field: str) -> st.SearchStrategy[Any]:
     return st.one_of(listed, ranged)
 
 
+def plausible_axis(draw: st.DrawFn, mode: str, field: str) -> Any:
+    """Values near the paper's for ``field``: a list, or a range or bounds around it."""
+    values = draw(st.lists(nudged(field), min_size=1, max_size=3))
+    if mode == "random":
+        low, high = min(values), max(values)
+        return {"low": low, "high": high if high > low else low + 1}
+    return values
+
+
+@st.composite
+def plausible_sweep_specs(draw: st.DrawFn) -> str:
+    """A sweep spec that runs: one table of runs of fields near their own values."""
+    mode = draw(st.sampled_from(["grid", "list", "random"]))
+    text = "seed = 1\n" if mode == "random" else ""
+    text += "[set]\n" + toml_table([("sim.duration", 0.01, True)]) + f"[{mode}]\n"
+    fields_ = draw(st.lists(st.sampled_from(NUDGEABLE), min_size=1, max_size=2, unique=True))
+    if mode == "random":
+        text += f"samples = {draw(st.integers(1, 3))}\n"
+    axes = [(f, plausible_axis(draw, mode, f), draw(st.booleans())) for f in fields_]
+    if mode == "list":
+        n = min(len(v) for _, v, _ in axes)
+        axes = [(f, v[:n], dotted) for f, v, dotted in axes]
+    return text + toml_table(axes)
+
+
 @st.composite
 def sweep_specs(draw: st.DrawFn) -> str:
     """A sweep spec: settings, [set] and one (or zero, or two) tables of runs."""
+    if draw(st.integers(0, 3)) == 0:
+        return draw(plausible_sweep_specs())
     settings_ = draw(
         st.fixed_dictionaries(
             {},
@@ -342,8 +412,8 @@ def sweep_specs(draw: st.DrawFn) -> str:
     text += "[set]\n" + toml_table(fixed)
     modes = st.lists(st.sampled_from(["grid", "list", "random"]), max_size=2, unique=True)
     for mode in draw(modes):
-        field_list = draw(st.lists(st.one_of(st.sampled_from(SWEEPABLE), field_names), max_size=2))
-        entries = [(f, draw(swept_value(mode, f)), draw(st.booleans())) for f in field_list]
+        fields_ = draw(st.lists(st.one_of(st.sampled_from(SWEEPABLE), field_names), max_size=2))
+        entries = [(f, draw(swept_value(mode, f)), draw(st.booleans())) for f in fields_]
         if entries and draw(st.booleans()):  # the same field once more, quoted
             entries.append((entries[0][0], entries[0][1], False))
         text += f"[{mode}]\n"
@@ -381,8 +451,6 @@ def test_sweep_specs(spec: str) -> None:
 
 
 # --------------------------------------------------------------------------- robot descriptions
-from hopperpin.model import default_urdf_path  # noqa: E402
-
 URDF = default_urdf_path().read_text(encoding="utf-8")
 #: Every attribute value of the shipped URDF, as (start, end) of its text.
 ATTRIBUTES = [m.span(1) for m in re.finditer(r'="([^"]*)"', URDF)]
@@ -514,6 +582,8 @@ FPS = st.sampled_from(["30", "1e9", "0", "-1", "nan", "inf", "1e-300", "5", "1e1
 @example(recipe=("record", "top", 17, -1), fps="30")  # the URDF's path an integer
 @example(recipe=("entry", "t", "one", 0, "all"), fps="1e308")  # one frame at 1e308 fps
 @example(recipe=("flip", 27, 1), fps="30")  # zipfile's error quoted the damaged header
+@example(recipe=("entry", "hip", "fill", 1e300, "all"), fps="30")  # 1e301 ground ticks
+@example(recipe=("entry", "contact_force", "fill", 1e300, "all"), fps="30")  # overflow warned
 def test_results_files_replayed(recipe: tuple[Any, ...], fps: str) -> None:
     raw = base_results()
     with in_fresh_folder() as folder:
@@ -527,6 +597,8 @@ def test_results_files_replayed(recipe: tuple[Any, ...], fps: str) -> None:
 @example(recipe=("entry", "t", "fill", NAN, "all"))
 @example(recipe=("entry", "t", "fill", INF, "last"))
 @example(recipe=("entry", "t", "cut", 0, "all"))
+@example(recipe=("entry", "q", "fill", 1e300, "last"))  # valid, and drawn: an extreme value
+@example(recipe=("entry", "t", "one", 0, "all"))  # one sample: one point in each figure
 def test_results_files_plotted(recipe: tuple[Any, ...]) -> None:
     from hopperpin.plots import FIGURES
 

@@ -18,6 +18,7 @@ import stat
 import subprocess
 import sys
 import tempfile
+import warnings
 from collections.abc import Callable
 from pathlib import Path
 
@@ -316,6 +317,29 @@ def test_a_missing_frame_is_named_with_the_file_in_one_short_line(tmp_path, caps
     )
     code, err = run(["info", "--urdf", str(path)], capsys)
     assert_refused(code, err, str(path), "frame 'heel' not found", "heel_fixed")
+
+
+@pytest.mark.parametrize(
+    ("old", "new", "words"),
+    [
+        ('xyz="0 0 0.3"', 'xyz="0 0 1e300"', ("mass matrix", "condition number")),
+        ('xyz="0 0 0"', 'xyz="1e300 0 0"', ("joint 'base_x'", "at the origin")),
+    ],
+)
+@pytest.mark.parametrize("command", ["info", "export"])
+def test_a_far_joint_is_refused_without_a_numpy_warning(
+    tmp_path: Path, monkeypatch, capsys, old: str, new: str, words: tuple[str, ...], command: str
+) -> None:
+    """A knee 1e300 m up, or a base joint that far off the origin: refused, with no overflow
+    warning (two more lines) on the way."""
+    monkeypatch.chdir(tmp_path)
+    _urdf(tmp_path, f'<origin {old} rpy="0 0 0"/>', f'<origin {new} rpy="0 0 0"/>')
+    argv = ["info"] if command == "info" else ["export", "--mjcf", "h.xml"]
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        code, err = run([*argv, "--urdf", "h.urdf"], capsys)
+    assert_refused(code, err, "h.urdf", *words)
+    assert files_in(tmp_path) == {"h.urdf"}
 
 
 def test_a_massless_link_fixed_to_another_is_accepted(tmp_path: Path) -> None:

@@ -140,6 +140,7 @@ def tick_placements(terrain: Terrain, x_lo: float, x_hi: float) -> list[tuple[fl
     One every :data:`TICK_SPACING` from x_lo (at most :data:`MAX_TICKS`).
     """
     xs, zs = terrain.section(x_lo, x_hi)
+    x_hi = min(x_hi, x_lo + MAX_TICKS * TICK_SPACING)  # a span of 1e300 m: no 1e301 ticks
     ticks = np.arange(x_lo, x_hi + 1e-9, TICK_SPACING)[:MAX_TICKS]
     return [(float(x), *surface_point(xs, zs, float(x))) for x in ticks]
 

@@ -87,6 +87,8 @@ _GROUND_SIDE_COLOR = 0x8C8C8C
 _HIDDEN_SCALE = (1e-4, 1e-4, 1e-4)
 #: Depth (world y) at which the markers and arrows are drawn: in front of the foot.
 _MARKER_Y = -0.06
+#: The largest float32, which the viewer's geometry holds.
+_F32_MAX = float(np.finfo(np.float32).max)
 #: The push arrow is drawn this far in front of the body's visual geometry [m].
 _PUSH_CLEARANCE = 0.02
 #: Depth of the trails: the robot's plane (they are drawn over everything).
@@ -409,7 +411,8 @@ class HopperScene:
 
         self.viewer[f"{SCENE_ROOT}/trails/{name}"].set_object(
             mg.Line(
-                mg.PointsGeometry(xyz.astype(np.float32)),
+                # in float32's range: a point of 1e300 m is drawn at its edge
+                mg.PointsGeometry(np.clip(xyz, -_F32_MAX, _F32_MAX).astype(np.float32)),
                 # Drawn after the opaque robot, and over it.
                 mg.LineBasicMaterial(
                     color=_color(TRAJECTORY_COLORS[name]),
@@ -453,7 +456,7 @@ class HopperScene:
         ):
             p = data.oMf[fid].translation
             f = np.array([forces[i, 0], 0.0, forces[i, 1]], dtype=float)
-            norm = float(np.linalg.norm(f))
+            norm = math.hypot(*f)  # no overflow warning for a force of 1e300 N
             out[f"{SCENE_ROOT}/contacts/{point}"] = (
                 _translation(float(p[0]), _MARKER_Y, float(p[2])),
                 None,
@@ -494,7 +497,7 @@ class HopperScene:
         turned along the force, its shaft ``force_scale`` long per newton, its head of
         one size on the shaft's tip; hidden if not ``shown``."""
         T = _translation(*origin)
-        norm = float(np.linalg.norm(force)) if shown else 0.0
+        norm = math.hypot(*force) if shown else 0.0
         if shown:
             T[:3, :3] = pin.Quaternion.FromTwoVectors(
                 np.array([0.0, 1.0, 0.0]), force / norm
