@@ -70,7 +70,7 @@ def test_dump_then_load_round_trips_every_field_changed(tmp_path: Path) -> None:
         ground=GroundParams(
             normal_stiffness=12345.678,
             normal_damping=1e-3,
-            tangential_stiffness=0.0,
+            tangential_stiffness=1e-3,
             tangential_damping=7.0,
             friction_coefficient=1.25,
         ),

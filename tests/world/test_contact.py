@@ -22,6 +22,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 from scipy.optimize import brentq
 
+from hopperpin.exceptions import ParameterError
 from hopperpin.params import GroundParams
 from hopperpin.world.contact import ContactMode, ContactPoint, GroundContact, static_penetration
 
@@ -292,3 +293,10 @@ def test_contact_point_and_stored_energy(law: GroundContact) -> None:
     ground = np.array([[1.0e-4, -2.0e-3], [0.0, -1.0e-3]])
     expected = 0.5 * K_t * 1.0e-8 + 0.5 * K_n * (4.0e-6 + 1.0e-6)
     assert law.stored_energy(ground) == pytest.approx(expected, rel=RTOL_EXACT)
+
+
+def test_a_ground_without_tangential_stiffness_is_refused() -> None:
+    """K_t = 0 once reached the slip branch's division (a ZeroDivisionError in the
+    reference, an overflow in the compiled engine); it is refused with the field named."""
+    with pytest.raises(ParameterError, match=r"tangential_stiffness = 0.0: must be > 0"):
+        GroundParams(tangential_stiffness=0.0)
