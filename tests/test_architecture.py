@@ -72,11 +72,7 @@ MAX_FUNCTION_LINES = 120
 #: ``"lines"`` for the module's length, or a function's qualified name (``Class.method``,
 #: ``outer.inner``). The list only shrinks: a new offender fails the test, and so does an
 #: entry that is no longer over (then remove it here).
-OVERSIZE: dict[str, set[str]] = {
-    # Seven commands in one module; the parser, with the shared options three times, in one
-    # function.
-    "cli/__init__.py": {"lines", "build_parser"},
-}
+OVERSIZE: dict[str, set[str]] = {}
 
 #: Within the viz package, module -> the viz modules it may import: the scene knows
 #: nothing of the HTML export or the live server.

@@ -9,6 +9,9 @@ import numpy as np
 import pytest
 
 from hopperpin import cli
+from hopperpin.cli.animate import HTML_FRAME_BYTES, LIVE_FRAME_BYTES
+from hopperpin.cli.common import Progress
+from hopperpin.cli.simulate import status_line
 from hopperpin.engine.results import SimResult
 from hopperpin.run.scenarios import get_scenario
 
@@ -250,12 +253,12 @@ def test_interrupt_while_writing_leaves_no_partial_file(
 
 
 def test_progress_bar_reports_fraction(capsys: pytest.CaptureFixture[str]) -> None:
-    bar = cli._Progress(2.0, enabled=True)
+    bar = Progress(2.0, enabled=True)
     for f in (0.0, 0.25, 0.5, 1.0):
         bar(f)
     bar.close()
     assert "simulating" in capsys.readouterr().err
-    silent = cli._Progress(2.0, enabled=False)
+    silent = Progress(2.0, enabled=False)
     silent(0.5)
     silent.close()
     assert capsys.readouterr().err == ""
@@ -448,7 +451,7 @@ def test_a_step_of_a_second_is_a_divergence_not_a_fall(
 def test_status_line_repeats_no_word(status: str, message: str, line: str) -> None:
     from types import SimpleNamespace
 
-    assert cli.status_line(SimpleNamespace(status=status, message=message)) == line
+    assert status_line(SimpleNamespace(status=status, message=message)) == line
 
 
 def test_open_without_a_browser_says_so(
@@ -524,12 +527,12 @@ def test_replay_memory_estimate_is_above_the_measured_cost(drop_run: Path, tmp_p
     grow = _peak_bytes(lambda: viz.export_html(result, tmp_path / "b.html", fps=high))
     grow -= _peak_bytes(lambda: viz.export_html(result, tmp_path / "a.html", fps=low))
     per_frame = grow / ((high - low) * span)
-    assert 0 < per_frame <= cli.HTML_FRAME_BYTES, per_frame
+    assert 0 < per_frame <= HTML_FRAME_BYTES, per_frame
     scene = viz.HopperScene.__new__(viz.HopperScene)  # the schedule needs only the samples
     scene.result = result
     n = 10**6
     live = _peak_bytes(lambda: scene.sample_indices(n / span)) / n
-    assert 0 < live <= cli.LIVE_FRAME_BYTES, live
+    assert 0 < live <= LIVE_FRAME_BYTES, live
 
 
 def test_html_memory_estimate_holds_a_pushed_run(tmp_path: Path) -> None:
@@ -546,7 +549,7 @@ def test_html_memory_estimate_holds_a_pushed_run(tmp_path: Path) -> None:
     grow = _peak_bytes(lambda: viz.export_html(result, tmp_path / "b.html", fps=high))
     grow -= _peak_bytes(lambda: viz.export_html(result, tmp_path / "a.html", fps=low))
     per_frame = grow / ((high - low) * span)
-    assert 0 < per_frame <= cli.HTML_FRAME_BYTES, per_frame
+    assert 0 < per_frame <= HTML_FRAME_BYTES, per_frame
 
 
 def test_check_fits_refuses_what_the_memory_cannot_hold(monkeypatch: pytest.MonkeyPatch) -> None:

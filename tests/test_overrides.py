@@ -10,6 +10,7 @@ from pathlib import Path
 import pytest
 
 from hopperpin import ConfigError, ParameterError, StiffnessWarning, cli
+from hopperpin.cli.common import InputError, parse_set
 from hopperpin.params import ControllerParams, FlightPlan, GroundParams, GroundProfile, SimParams
 from hopperpin.run.config import load_config
 from hopperpin.run.fields import InitialState
@@ -231,7 +232,7 @@ def test_file_api_and_command_line_give_the_same_error(
     path.write_text(toml, encoding="utf-8")
     with pytest.raises(ConfigError) as from_file:
         load_config(path)
-    name, value = cli.parse_set(setting)
+    name, value = parse_set(setting)
     with pytest.raises(ParameterError) as from_api:
         get_scenario("paper").with_overrides({name: value})
     assert from_file.value.field == from_api.value.field == field
@@ -248,20 +249,20 @@ def test_file_api_and_command_line_give_the_same_error(
 
 
 def test_set_reads_toml_literals_and_falls_back_to_strings() -> None:
-    assert cli.parse_set("sim.dt=1e-4") == ("sim.dt", 1e-4)
-    assert cli.parse_set("sim.log_every = 5") == ("sim.log_every", 5)
-    assert cli.parse_set("controller.zmp_control=false") == ("controller.zmp_control", False)
-    assert cli.parse_set("initial.q=[0, 0.5, 0, 1, -2, 1]") == ("initial.q", [0, 0.5, 0, 1, -2, 1])
-    assert cli.parse_set('name="a b"') == ("name", "a b")
-    assert cli.parse_set("name=a b") == ("name", "a b")
-    assert cli.parse_set("sim.integrator=linearly_implicit_euler") == (
+    assert parse_set("sim.dt=1e-4") == ("sim.dt", 1e-4)
+    assert parse_set("sim.log_every = 5") == ("sim.log_every", 5)
+    assert parse_set("controller.zmp_control=false") == ("controller.zmp_control", False)
+    assert parse_set("initial.q=[0, 0.5, 0, 1, -2, 1]") == ("initial.q", [0, 0.5, 0, 1, -2, 1])
+    assert parse_set('name="a b"') == ("name", "a b")
+    assert parse_set("name=a b") == ("name", "a b")
+    assert parse_set("sim.integrator=linearly_implicit_euler") == (
         "sim.integrator",
         "linearly_implicit_euler",
     )
-    assert cli.parse_set("name=x\ny = 2") == ("name", "x\ny = 2")  # one literal only
+    assert parse_set("name=x\ny = 2") == ("name", "x\ny = 2")  # one literal only
     for bad in ("sim.dt", "=3"):
-        with pytest.raises(cli.InputError, match="FIELD=VALUE"):
-            cli.parse_set(bad)
+        with pytest.raises(InputError, match="FIELD=VALUE"):
+            parse_set(bad)
 
 
 def test_options_and_set_apply_over_a_file(tmp_path: Path) -> None:
