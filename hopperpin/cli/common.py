@@ -60,7 +60,7 @@ class Parser(argparse.ArgumentParser):
     def __init__(self, *args: Any, **kwargs: Any) -> None:
         kwargs.setdefault("allow_abbrev", False)
         super().__init__(*args, **kwargs)
-        #: The subcommands' parsers, by name (set by :func:`build_parser`).
+        #: The subcommands' parsers, by name (set by :func:`hopperpin.cli.build_parser`).
         self.commands: dict[str, Parser] = {}
 
     def option_strings(self) -> list[str]:
@@ -72,6 +72,7 @@ class Parser(argparse.ArgumentParser):
         return {s for action in self._actions if action.nargs != 0 for s in action.option_strings}
 
     def error(self, message: str) -> NoReturn:
+        """Exit with a usage error in one line, with the closest choice to a bad one."""
         found = re.search(r"invalid choice: '?([^' ]*)'? \(choose from (.*)\)", message)
         if found:
             choices = [c.strip(" '") for c in found.group(2).split(",")]
