@@ -26,6 +26,7 @@ from hopperpin.exceptions import (
     ConfigError,
     ParameterError,
     did_you_mean,
+    format_name,
     format_value,
     type_name,
 )
@@ -281,9 +282,13 @@ def _unknown_field(name: str, table: Mapping[str, Any] | None = None) -> str:
     return f"unknown field ({', '.join(groups)})"
 
 
-def _override_error(field: str, value: Any, reason: str, source: str | None) -> ParameterError:
-    """``<field> = <value>: <reason>``, as a ConfigError naming ``source`` if given."""
-    message = f"{field} = {format_value(value)}: {reason}"
+def _override_error(
+    field: str, value: Any, reason: str, source: str | None, *, limit: int = 50
+) -> ParameterError:
+    """``<field> = <value>: <reason>``, as a ConfigError naming ``source`` if given; the
+    value cut to ``limit`` characters (less for a name that is not a field, whose reason
+    lists names)."""
+    message = f"{format_name(field)} = {format_value(value, limit)}: {reason}"
     if source is None:
         return ParameterError(message, field=field, value=value, reason=reason)
     return ConfigError(f"{source}: {message}", path=source, field=field, value=value, reason=reason)

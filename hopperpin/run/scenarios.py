@@ -315,7 +315,8 @@ class RunConfig:
         for name, value in overrides.items():
             target = table.get(name) if isinstance(name, str) else None
             if target is None:
-                raise _override_error(str(name), value, _unknown_field(str(name), table), source)
+                reason = _unknown_field(str(name), table)
+                raise _override_error(str(name), value, reason, source, limit=24)
             group, attr = target
             if group is None:
                 top[attr] = value
@@ -345,9 +346,9 @@ class RunConfig:
                     raise _override_error(
                         "sim.dt",
                         changes.get("dt", self.sim.dt),
-                        f"does not divide sim.control_period = {period!r} s, the "
-                        "controller's rate, which is kept when the step changes; set "
-                        "sim.control_period too (a whole multiple of the step)",
+                        f"does not divide sim.control_period = {period!r} s (the "
+                        "controller's rate, kept when the step changes); set "
+                        "sim.control_period too",
                         source,
                     ) from None
                 raise _override_error(

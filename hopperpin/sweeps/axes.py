@@ -60,11 +60,14 @@ class Axis:
 
 
 # --------------------------------------------------------------------------- errors
-def _error(source: str, where: str | None, value: Any, reason: str) -> ConfigError:
-    """``<file>: <where> = <value>: <reason>`` (or ``<file>: <reason>``), as config.py says it."""
+def _error(
+    source: str, where: str | None, value: Any, reason: str, *, limit: int = 50
+) -> ConfigError:
+    """``<file>: <where> = <value>: <reason>`` (or ``<file>: <reason>``), as config.py says it;
+    the value cut to ``limit`` characters."""
     if where is None:
         return ConfigError(f"{source}: {reason}", path=source, reason=reason)
-    message = f"{source}: {format_name(where, 60)} = {format_value(value)}: {reason}"
+    message = f"{source}: {format_name(where, 60)} = {format_value(value, limit)}: {reason}"
     field = where.rpartition("] ")[2]
     return ConfigError(message, path=source, field=field, value=value, reason=reason)
 

@@ -383,7 +383,7 @@ def _fields(source: str, table_name: str, table: Any, base: RunConfig) -> dict[s
                 base.value_of(field)
             except ParameterError as exc:
                 raise _error(
-                    source, f"[{table_name}] {field}", out[field], str(exc.reason)
+                    source, f"[{table_name}] {field}", out[field], str(exc.reason), limit=24
                 ) from None
     return out
 
