@@ -315,7 +315,8 @@ class RunConfig:
         for name, value in overrides.items():
             target = _FIELDS.get(name) if isinstance(name, str) else None
             if target is None:
-                raise _override_error(str(name), value, _unknown_field(str(name)), source)
+                reason = _unknown_field(str(name))
+                raise _override_error(str(name), value, reason, source, limit=24)
             group, attr = target
             if group is None:
                 top[attr] = value
@@ -345,9 +346,9 @@ class RunConfig:
                     raise _override_error(
                         "sim.dt",
                         changes.get("dt", self.sim.dt),
-                        f"does not divide sim.control_period = {period!r} s, the "
-                        "controller's rate, which is kept when the step changes; set "
-                        "sim.control_period too (a whole multiple of the step)",
+                        f"does not divide sim.control_period = {period!r} s (the "
+                        "controller's rate, kept when the step changes); set "
+                        "sim.control_period too",
                         source,
                     ) from None
                 raise _override_error(
@@ -535,9 +536,13 @@ def _unknown_field(name: str) -> str:
     return f"unknown field ({', '.join(groups)})"
 
 
-def _override_error(field: str, value: Any, reason: str, source: str | None) -> ParameterError:
-    """``<field> = <value>: <reason>``, as a ConfigError naming ``source`` if given."""
-    message = f"{format_name(field)} = {format_value(value)}: {reason}"
+def _override_error(
+    field: str, value: Any, reason: str, source: str | None, *, limit: int = 50
+) -> ParameterError:
+    """``<field> = <value>: <reason>``, as a ConfigError naming ``source`` if given; the
+    value cut to ``limit`` characters (less for a name that is not a field, whose reason
+    lists names)."""
+    message = f"{format_name(field)} = {format_value(value, limit)}: {reason}"
     if source is None:
         return ParameterError(message, field=field, value=value, reason=reason)
     return ConfigError(f"{source}: {message}", path=source, field=field, value=value, reason=reason)

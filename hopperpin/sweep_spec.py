@@ -202,11 +202,14 @@ class SweepSpec:
 
 
 # --------------------------------------------------------------------------- errors
-def _error(source: str, where: str | None, value: Any, reason: str) -> ConfigError:
-    """``<file>: <where> = <value>: <reason>`` (or ``<file>: <reason>``), as config.py says it."""
+def _error(
+    source: str, where: str | None, value: Any, reason: str, *, limit: int = 50
+) -> ConfigError:
+    """``<file>: <where> = <value>: <reason>`` (or ``<file>: <reason>``), as config.py says it;
+    the value cut to ``limit`` characters."""
     if where is None:
         return ConfigError(f"{source}: {reason}", path=source, reason=reason)
-    message = f"{source}: {format_name(where, 60)} = {format_value(value)}: {reason}"
+    message = f"{source}: {format_name(where, 60)} = {format_value(value, limit)}: {reason}"
     field = where.rpartition("] ")[2]
     return ConfigError(message, path=source, field=field, value=value, reason=reason)
 
@@ -453,7 +456,7 @@ def _fields(source: str, table_name: str, table: Any) -> dict[str, Any]:
                 RunConfig().value_of(field)
             except ParameterError as exc:
                 raise _error(
-                    source, f"[{table_name}] {field}", out[field], str(exc.reason)
+                    source, f"[{table_name}] {field}", out[field], str(exc.reason), limit=24
                 ) from None
     return out
 
@@ -468,7 +471,7 @@ def _check_sweepable(source: str, mode: str, field: str, value: Any, base: RunCo
     try:
         current = base.value_of(field)
     except ParameterError as exc:
-        raise _error(source, f"[{mode}] {field}", value, str(exc.reason)) from None
+        raise _error(source, f"[{mode}] {field}", value, str(exc.reason), limit=24) from None
     if isinstance(current, tuple):
         raise _error(
             source,

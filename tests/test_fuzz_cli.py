@@ -288,6 +288,7 @@ RUN_OUTPUTS = {"o", "o/results.npz", "o/summary.json"}
 @fuzz("config")
 @given(text=configuration_files(), command=st.sampled_from(["simulate", "export"]))
 @example(text=b"[sim]\nduration = 1e300\n", command="simulate")
+@example(text=b"[sim]\nduration = 0.01\ndt = 1.0\n", command="simulate")  # a long line
 @example(text=b"[sim]\nduration = 0.01\ndt = 5e-324\n", command="simulate")
 @example(text=b"[sim]\nduration = 0.01\nlog_every = 18446744073709551616\n", command="simulate")
 @example(
@@ -443,6 +444,7 @@ SWEEP_OUTPUTS = {"o", "o/journal.jsonl", "o/sweep.csv", "o/sweep.json"}
 @example(spec='[set]\nsim.duration = 0.01\n"initial.q[1]" = [0, 0, 0, 0, 0, 1e16]\n')
 @example(spec=f"speed_tolerance = 1{'0' * 400}\n[set]\nsim.duration = 0.01\n")
 @example(spec='[set]\nsim.duration = 0.01\n"0000000" = [0, 0, 0, 1.3407807929858133e+154]\n')
+@example(spec='[set]\nsim.duration = 0.01\n"0" = [0, 0, 0, 0, 0, 9223372036854775807, 1e16]\n')
 def test_sweep_specs(spec: str) -> None:
     with in_fresh_folder() as folder:
         Path("s.toml").write_text(spec, encoding="utf-8")
