@@ -27,9 +27,10 @@ from __future__ import annotations
 import json
 import math
 import os
+import types
 from dataclasses import asdict, dataclass, field, fields
 from pathlib import Path
-from typing import Any, BinaryIO
+from typing import Any, BinaryIO, Union, get_args, get_origin, get_type_hints
 
 import numpy as np
 
@@ -411,32 +412,20 @@ class RunRecord:
             ) from exc
 
 
-#: The kinds of a run record's plain fields (None: may be null).
-_RECORD_KINDS: dict[str, tuple[type | None, ...]] = {
-    "engine": (str,),
-    "controller": (str,),
-    "urdf": (str,),
-    "total_mass": (float,),
-    "gravity": (float,),
-    "steps": (int,),
-    "wall_time": (float,),
-    "events_located": (int,),
-    "scenario": (str, None),
-    "config": (dict, None),
-    "batch_index": (int,),
-    "batch_size": (int,),
-    "extra": (dict,),
-}
-
-
 def _check_record_kinds(d: dict[str, Any]) -> None:
-    """Refuse a record field of the wrong kind (an integer where the URDF's path belongs);
-    a float field takes an integer but must be finite. Raises TypeError or ValueError."""
-    for key, kinds in _RECORD_KINDS.items():
-        if key not in d:
-            continue
-        value = d[key]
-        if value is None and None in kinds:
+    """Refuse a record field of the wrong kind, by the field's annotation (an integer where
+    the URDF's path belongs); a float field takes an integer but must be finite.
+
+    Raises:
+        TypeError, ValueError: Naming the field.
+    """
+    names = {str: "a string", int: "an integer", float: "a number", dict: "a table"}
+    for key, hint in get_type_hints(RunRecord).items():
+        union = get_origin(hint) in (Union, types.UnionType)  # str | None
+        kinds = [get_origin(k) or k for k in (get_args(hint) if union else (hint,))]
+        kinds = [k for k in kinds if k in names or k is type(None)]
+        value = d.get(key)
+        if key not in d or not kinds or (value is None and type(None) in kinds):
             continue
         if float in kinds and isinstance(value, (int, float)) and not isinstance(value, bool):
             try:
@@ -445,10 +434,10 @@ def _check_record_kinds(d: dict[str, Any]) -> None:
                 d[key] = math.inf
             if not math.isfinite(d[key]):
                 raise ValueError(f"{key} = {format_number(value)} is not finite")
-            continue
-        if isinstance(value, bool) or not isinstance(value, tuple(k for k in kinds if k)):
-            names = {str: "a string", int: "an integer", float: "a number", dict: "a table"}
-            raise TypeError(f"{key} must be {' or '.join(names[k] for k in kinds if k)}")
+        elif isinstance(value, bool) or not isinstance(
+            value, tuple(k for k in kinds if k in names)
+        ):
+            raise TypeError(f"{key} must be {' or '.join(names[k] for k in kinds if k in names)}")
     if not all(np.isfinite(d["support"])):
         raise ValueError("support is not finite")
 
