@@ -423,10 +423,13 @@ def _check_record_kinds(d: dict[str, Any]) -> None:
     for key, hint in get_type_hints(RunRecord).items():
         union = get_origin(hint) in (Union, types.UnionType)  # str | None
         kinds = [get_origin(k) or k for k in (get_args(hint) if union else (hint,))]
-        kinds = [k for k in kinds if k in names or k is type(None)]
         value = d.get(key)
-        if key not in d or not kinds or (value is None and type(None) in kinds):
-            continue
+        if (
+            key not in d
+            or not any(k in names for k in kinds)
+            or (value is None and type(None) in kinds)
+        ):
+            continue  # a parameter object (checked by its own class), or an allowed None
         if float in kinds and isinstance(value, (int, float)) and not isinstance(value, bool):
             try:
                 d[key] = float(value)
