@@ -398,7 +398,7 @@ def _check_sweepable(source: str, mode: str, field: str, value: Any, base: RunCo
     try:
         current = base.value_of(field)
     except ParameterError as exc:
-        raise _error(source, f"[{mode}] {field}", value, str(exc.reason)) from None
+        raise _error(source, f"[{mode}] {field}", value, str(exc.reason), limit=24) from None
     if isinstance(current, tuple):
         raise _error(
             source,
