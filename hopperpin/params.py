@@ -295,8 +295,8 @@ class GroundParams:
     """Normal ground damping D_n [N s/m], eqs. (1)-(2). Must be > 0, as the ground is
     massless and its relaxation by eq. (2) divides by it."""
     tangential_stiffness: float = _param(1.0e5, "K_t", "N/m", minimum=0.0, strict=True)
-    """Tangential ground stiffness K_t [N/m], eqs. (4)-(5). Must be > 0: in slip the ground
-    point relaxes toward f_x / K_t (eq. (5)), which divides by it."""
+    """Tangential ground stiffness K_t [N/m], eqs. (4)-(5). Must be > 0, since in slip the
+    ground point relaxes toward f_x / K_t (eq. (5)), which divides by it."""
     tangential_damping: float = _param(100.0, "D_t", "N s/m", minimum=0.0, strict=True)
     """Tangential ground damping D_t [N s/m], eqs. (4)-(5); > 0 for the same reason."""
     friction_coefficient: float = _param(0.8, "mu", "1", minimum=0.0)
