@@ -44,6 +44,7 @@ from hopperpin.control.base import (
 from hopperpin.control.hopping import HoppingController
 from hopperpin.engine.hops import HOP_DTYPE, HOP_FIELDS
 from hopperpin.engine.recording import (
+    RUNNING,
     STATUS_NAMES,
     Cause,
     HopperState,
@@ -198,9 +199,6 @@ def is_native(controller: Controller) -> bool:
 #: Runs of at most this many hopper-steps run in the calling thread (about 50 ms).
 SHORT_RUN = 20_000
 
-#: How a hopper that goes on stands (:meth:`CompiledBatch.advance`).
-_RUNNING = Stop("running", Cause.NONE, 0, 0.0, (0.0,) * 6)
-
 
 def _threads(n: int, num_threads: int | None) -> int:
     """The threads to run n hoppers on, checked."""
@@ -353,7 +351,7 @@ class CompiledBatch:
         self._run(None, threads, int(steps), False, None)
         status = np.empty(n, dtype=np.intc)
         self._batch.read_status(status)
-        return [_RUNNING if s < 0 else self.outcome(i)[0] for i, s in enumerate(status.tolist())]
+        return [RUNNING if s < 0 else self.outcome(i)[0] for i, s in enumerate(status.tolist())]
 
     def outcome(self, index: int) -> tuple[Stop, int, list[tuple[float, int, int]]]:
         """How hopper ``index`` stands, the samples it recorded, its events."""

@@ -119,6 +119,10 @@ class Stop:
     values: tuple[float, ...] = ()
 
 
+#: How a hopper that goes on stands (an engine's ``advance`` and ``outcome``).
+RUNNING = Stop("running", Cause.NONE, 0, 0.0, (0.0,) * 6)
+
+
 def sample_bytes() -> int:
     """Bytes one sample takes in a result: every channel of ``CHANNELS``."""
     return sum(

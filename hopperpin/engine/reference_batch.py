@@ -16,7 +16,7 @@ import numpy as np
 
 from hopperpin.control.base import Controller
 from hopperpin.engine.compiled import CompiledBatch
-from hopperpin.engine.recording import Cause, HopperState, Stop
+from hopperpin.engine.recording import RUNNING, HopperState, Stop
 from hopperpin.engine.reference import ReferenceHopper
 from hopperpin.exceptions import ParameterError
 from hopperpin.params import ControllerParams, FlightPlan, GroundParams, Push, SimParams
@@ -24,9 +24,6 @@ from hopperpin.robot.model import HopperModel
 
 #: The engines by name, the compiled one (the default everywhere) and the readable one.
 ENGINES = ("compiled", "reference")
-
-#: How a hopper that goes on stands (:meth:`ReferenceBatch.advance`).
-_RUNNING = Stop("running", Cause.NONE, 0, 0.0, (0.0,) * 6)
 
 
 def check_engine(engine: str) -> str:
@@ -118,12 +115,12 @@ class ReferenceBatch:
         """Step every hopper still running ``steps`` more steps (or until it stops), with
         the checks of a run but no samples; how each stands (``running`` if it goes on)."""
         self.run(None, steps=int(steps), finish=False)
-        return [_RUNNING if h.stop is None else h.stop for h in self.hoppers]
+        return [RUNNING if h.stop is None else h.stop for h in self.hoppers]
 
     def outcome(self, index: int) -> tuple[Stop, int, list[tuple[float, int, int]]]:
         """How hopper ``index`` stands, the samples it recorded, its events."""
         h = self._at(index)
-        stop = h.stop if h.stop is not None else Stop("running", Cause.NONE, 0, 0.0, (0.0,) * 6)
+        stop = RUNNING if h.stop is None else h.stop
         return stop, h.recorded, list(h.events)
 
     def events_located(self, index: int) -> int:
